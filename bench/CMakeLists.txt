@@ -1,0 +1,5 @@
+foreach(module IN ITEMS model formats report synth calib capture tracking session pipeline)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt AND TARGET artiface_${module})
+    add_subdirectory(${module})
+  endif()
+endforeach()
