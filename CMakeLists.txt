@@ -43,7 +43,7 @@ endif()
 
 # Module folders, lowest layer first. The allowed dependencies between them are
 # written once, in docs/architecture.md, and checked by tests/arch.
-set(ARTIFACE_MODULES util model formats synth calib capture tracking session pipeline report cli gui)
+set(ARTIFACE_MODULES util model formats calib capture synth synth/calibration tracking session pipeline report cli gui)
 foreach(module IN LISTS ARTIFACE_MODULES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt)
     if(module STREQUAL "gui" AND NOT ARTIFACE_WITH_GUI)
