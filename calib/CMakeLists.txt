@@ -1,3 +1,4 @@
 artiface_add_library(NAME calib
-  SRCS camera.cc
-  PUBLIC_LINK Artiface::util Eigen3::Eigen ${OpenCV_LIBS})
+  SRCS camera.cc json_fields.cc rig_io.cc calib_object.cc
+  PUBLIC_LINK Artiface::util Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE_LINK nlohmann_json::nlohmann_json)

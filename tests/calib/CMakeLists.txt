@@ -1,1 +1,2 @@
 artiface_add_test(NAME calib/camera SRCS camera_test.cc LINK Artiface::calib)
+artiface_add_test(NAME calib/io SRCS io_test.cc LINK Artiface::calib)
