@@ -1,3 +1,4 @@
 artiface_add_library(NAME synth
-  SRCS image_effects.cc
-  PUBLIC_LINK Artiface::util Artiface::calib Eigen3::Eigen ${OpenCV_LIBS})
+  SRCS image_effects.cc head_model.cc articulation.cc
+  PUBLIC_LINK Artiface::util Artiface::calib Eigen3::Eigen ${OpenCV_LIBS}
+  PRIVATE_LINK nlohmann_json::nlohmann_json)

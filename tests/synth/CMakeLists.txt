@@ -1,1 +1,2 @@
 artiface_add_test(NAME synth/image_effects SRCS image_effects_test.cc LINK Artiface::synth)
+artiface_add_test(NAME synth/articulation SRCS articulation_test.cc LINK Artiface::synth)
