@@ -1,4 +1,4 @@
 artiface_add_library(NAME synth
-  SRCS image_effects.cc head_model.cc articulation.cc
+  SRCS image_effects.cc head_model.cc articulation.cc scene.cc ground_truth.cc
   PUBLIC_LINK Artiface::util Artiface::calib Eigen3::Eigen ${OpenCV_LIBS}
   PRIVATE_LINK nlohmann_json::nlohmann_json)
