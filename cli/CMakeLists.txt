@@ -1,7 +1,7 @@
 artiface_add_library(NAME cli
   SRCS cmd_model.cc cmd_demo.cc
   PUBLIC_LINK CLI11::CLI11 Artiface::util Artiface::model Artiface::formats Artiface::report
-              Artiface::synth)
+)
 add_executable(artiface main.cc)
 target_link_libraries(artiface PRIVATE Artiface::cli)
 artiface_set_warnings(artiface)
