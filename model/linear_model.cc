@@ -194,8 +194,12 @@ LinearModel BuildModel(const Observations& obs, const Recipe& recipe) {
   model.mean.resize(m);
   std::vector<int> count(static_cast<size_t>(m));
   for (int j = 0; j < m; ++j) model.mean(j) = NanMean(obs.coords.col(j), &count[static_cast<size_t>(j)]);
-  const Eigen::MatrixXd x0 = obs.coords.rowwise() - model.mean.transpose();
-  Eigen::MatrixXd r = x0;
+  // The residual, updated in place step by step; the original centred data is
+  // obs.coords - mean, formed column by column where needed.
+  Eigen::MatrixXd r = obs.coords.rowwise() - model.mean.transpose();
+  // Coordinates observed in every row: their residual never holds a NaN.
+  std::vector<bool> complete(static_cast<size_t>(m));
+  for (int j = 0; j < m; ++j) complete[static_cast<size_t>(j)] = count[static_cast<size_t>(j)] == n;
 
   {
     const std::vector<int>& focus_points =
@@ -247,9 +251,13 @@ LinearModel BuildModel(const Observations& obs, const Recipe& recipe) {
         if (static_cast<int>(coords.size()) < kmax || n < kmax)
           throw InputError(where + ": group '" + step.group + "' has " + std::to_string(coords.size()) +
                            " observed coordinates, too few for component " + std::to_string(kmax));
-        const Eigen::MatrixXd& src = step.source == Source::kOriginal ? x0 : r;
         Eigen::MatrixXd d(n, static_cast<Eigen::Index>(coords.size()));
-        for (size_t k = 0; k < coords.size(); ++k) d.col(static_cast<Eigen::Index>(k)) = src.col(coords[k]);
+        for (size_t k = 0; k < coords.size(); ++k) {
+          if (step.source == Source::kOriginal)
+            d.col(static_cast<Eigen::Index>(k)) = obs.coords.col(coords[k]).array() - model.mean(coords[k]);
+          else
+            d.col(static_cast<Eigen::Index>(k)) = r.col(coords[k]);
+        }
         const PcaResult pca = Pca(d, kmax);
         for (size_t k = 0; k < defs.size(); ++k) {
           const int c = comps[k] - 1;
@@ -382,7 +390,13 @@ LinearModel BuildModel(const Observations& obs, const Recipe& recipe) {
 
       // Simple least squares of each target coordinate on p, over the rows where both exist.
       Eigen::VectorXd a = Eigen::VectorXd::Zero(m);
+      const bool p_complete = p.allFinite();
+      const double p_ss = p_complete ? p.squaredNorm() : 0.0;
       auto regress = [&](int j) {
+        if (p_complete && complete[static_cast<size_t>(j)]) {  // fast path: no missing value
+          a(j) = p_ss > 0 ? p.dot(r.col(j)) / p_ss : 0.0;
+          return;
+        }
         double num = 0, den = 0;
         for (int i = 0; i < n; ++i) {
           const double y = r(i, j);
@@ -424,11 +438,13 @@ LinearModel BuildModel(const Observations& obs, const Recipe& recipe) {
   for (int c : model.focus_coords) {
     double ss = 0;
     int cnt = 0;
-    for (int i = 0; i < n; ++i)
-      if (std::isfinite(x0(i, c))) {
-        ss += x0(i, c) * x0(i, c);
+    for (int i = 0; i < n; ++i) {
+      const double v = obs.coords(i, c) - model.mean(c);
+      if (std::isfinite(v)) {
+        ss += v * v;
         ++cnt;
       }
+    }
     model.total_variance += ss / cnt;
   }
   model.initial_rms = std::sqrt(model.total_variance / static_cast<double>(model.focus_coords.size()));
@@ -438,13 +454,25 @@ LinearModel BuildModel(const Observations& obs, const Recipe& recipe) {
   for (int pt = 0; pt < np; ++pt) {
     Eigen::MatrixXd cd = Eigen::MatrixXd::Zero(dim, dim), cr = cd;
     int cnt = 0;
-    for (int i = 0; i < n; ++i) {
-      const Eigen::VectorXd dv = x0.row(i).segment(pt * dim, dim).transpose();
-      const Eigen::VectorXd rv = r.row(i).segment(pt * dim, dim).transpose();
-      if (!dv.allFinite()) continue;
-      cd += dv * dv.transpose();
-      cr += rv * rv.transpose();
-      ++cnt;
+    bool point_complete = true;
+    for (int a = 0; a < dim; ++a) point_complete = point_complete && complete[static_cast<size_t>(pt * dim + a)];
+    const Eigen::MatrixXd dx_all =
+        obs.coords.middleCols(pt * dim, dim).rowwise() - model.mean.segment(pt * dim, dim).transpose();
+    if (point_complete) {
+      const auto& dx = dx_all;
+      const auto rx = r.middleCols(pt * dim, dim);
+      cd = dx.transpose() * dx;
+      cr = rx.transpose() * rx;
+      cnt = n;
+    } else {
+      for (int i = 0; i < n; ++i) {
+        const Eigen::VectorXd dv = dx_all.row(i).transpose();
+        if (!dv.allFinite()) continue;
+        const Eigen::VectorXd rv = r.row(i).segment(pt * dim, dim).transpose();
+        cd += dv * dv.transpose();
+        cr += rv * rv.transpose();
+        ++cnt;
+      }
     }
     if (cnt < 2) continue;
     cd /= cnt;
@@ -463,75 +491,89 @@ std::vector<StepFigures> ComputeFigures(const LinearModel& model, const Eigen::M
                                         const Eigen::MatrixXd& params) {
   const Eigen::Index n = coords.rows();
   const int q_total = static_cast<int>(params.cols());
+  const int dim = model.dim;
   const std::vector<int>& fc = model.focus_coords;
-  // Per focus coordinate: available rows, data variance.
+  std::vector<char> in_focus(static_cast<size_t>(model.num_coords()), 0);
+  for (int c : fc) in_focus[static_cast<size_t>(c)] = 1;
+  std::vector<double> contrib(static_cast<size_t>(q_total), 0.0), mse(contrib), dist(contrib);
+  std::vector<long> dist_cnt(static_cast<size_t>(q_total), 0);
   double total = 0;
-  for (int c : fc) {
-    double s = 0, ss = 0;
-    int cnt = 0;
-    for (Eigen::Index i = 0; i < n; ++i)
-      if (std::isfinite(coords(i, c))) {
-        s += coords(i, c);
-        ss += coords(i, c) * coords(i, c);
-        ++cnt;
+  // Point by point, one n x dim residual buffer: cache-friendly and allocation-free.
+  Eigen::MatrixXd res(n, dim);
+  for (int p = 0; p < model.num_points(); ++p) {
+    bool any = false, all = true;
+    for (int a = 0; a < dim; ++a) {
+      any = any || in_focus[static_cast<size_t>(p * dim + a)];
+      all = all && in_focus[static_cast<size_t>(p * dim + a)];
+    }
+    if (!any) continue;
+    std::vector<char> complete(static_cast<size_t>(dim));
+    for (int a = 0; a < dim; ++a) {
+      const int c = p * dim + a;
+      res.col(a) = coords.col(c).array() - model.mean(c);
+      complete[static_cast<size_t>(a)] = res.col(a).allFinite();
+      if (!in_focus[static_cast<size_t>(c)]) continue;
+      double s = 0, ss = 0;
+      int cnt = 0;
+      for (Eigen::Index i = 0; i < n; ++i)
+        if (std::isfinite(res(i, a))) {
+          s += res(i, a);
+          ss += res(i, a) * res(i, a);
+          ++cnt;
+        }
+      if (cnt > 0) total += ss / cnt - (s / cnt) * (s / cnt);
+    }
+    for (int q = 0; q < q_total; ++q) {
+      const auto pq = params.col(q);
+      for (int a = 0; a < dim; ++a) {
+        const int c = p * dim + a;
+        const double coef = model.coef(c, q);
+        if (complete[static_cast<size_t>(a)]) {
+          res.col(a) -= pq * coef;
+          if (in_focus[static_cast<size_t>(c)]) {
+            const double mu = pq.mean() * coef;
+            contrib[static_cast<size_t>(q)] += coef * coef * pq.squaredNorm() / static_cast<double>(n) - mu * mu;
+            mse[static_cast<size_t>(q)] += res.col(a).squaredNorm() / static_cast<double>(n);
+          }
+          continue;
+        }
+        double s = 0, ss = 0, rs = 0;
+        int cnt = 0;
+        for (Eigen::Index i = 0; i < n; ++i) {
+          if (!std::isfinite(res(i, a))) continue;
+          const double v = pq(i) * coef;
+          s += v;
+          ss += v * v;
+          res(i, a) -= v;
+          rs += res(i, a) * res(i, a);
+          ++cnt;
+        }
+        if (cnt > 0 && in_focus[static_cast<size_t>(c)]) {
+          contrib[static_cast<size_t>(q)] += ss / cnt - (s / cnt) * (s / cnt);
+          mse[static_cast<size_t>(q)] += rs / cnt;
+        }
       }
-    if (cnt > 0) total += ss / cnt - (s / cnt) * (s / cnt);
-  }
-  // Focus points (those with every coordinate in the focus).
-  std::vector<int> focus_points;
-  {
-    std::set<int> fcs(fc.begin(), fc.end());
-    for (int p = 0; p < model.num_points(); ++p) {
-      bool all = true;
-      for (int a = 0; a < model.dim; ++a) all = all && fcs.count(p * model.dim + a);
-      if (all) focus_points.push_back(p);
+      if (all) {
+        const Eigen::VectorXd d = res.rowwise().norm();
+        for (Eigen::Index i = 0; i < n; ++i)
+          if (std::isfinite(d(i))) {
+            dist[static_cast<size_t>(q)] += d(i);
+            ++dist_cnt[static_cast<size_t>(q)];
+          }
+      }
     }
   }
-  Eigen::MatrixXd res = coords.rowwise() - model.mean.transpose();
   std::vector<StepFigures> out;
   double cumulative = 0;
   for (int q = 0; q < q_total; ++q) {
+    const auto k = static_cast<size_t>(q);
     StepFigures f;
-    f.param = model.params[static_cast<size_t>(q)].name;
-    double contrib = 0, mse_sum = 0;
-    for (int c : fc) {
-      const double a = model.coef(c, q);
-      double s = 0, ss = 0, rs = 0;
-      int cnt = 0;
-      for (Eigen::Index i = 0; i < n; ++i) {
-        if (!std::isfinite(coords(i, c))) continue;
-        const double v = params(i, q) * a;
-        s += v;
-        ss += v * v;
-        res(i, c) -= v;
-        rs += res(i, c) * res(i, c);
-        ++cnt;
-      }
-      if (cnt > 0) {
-        contrib += ss / cnt - (s / cnt) * (s / cnt);
-        mse_sum += rs / cnt;
-      }
-    }
-    // Coordinates outside the focus are updated too (for the per-point figure).
-    for (int c = 0; c < model.num_coords(); ++c) {
-      if (std::binary_search(fc.begin(), fc.end(), c)) continue;
-      res.col(c) -= params.col(q) * model.coef(c, q);
-    }
-    f.variance_pct = total > 0 ? 100.0 * contrib / total : 0.0;
+    f.param = model.params[k].name;
+    f.variance_pct = total > 0 ? 100.0 * contrib[k] / total : 0.0;
     cumulative += f.variance_pct;
     f.cumulative_pct = cumulative;
-    f.cumulative_rms = std::sqrt(mse_sum / static_cast<double>(fc.size()));
-    double dist = 0;
-    long cnt = 0;
-    for (int p : focus_points)
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const auto seg = res.row(i).segment(p * model.dim, model.dim);
-        if (seg.allFinite()) {
-          dist += seg.norm();
-          ++cnt;
-        }
-      }
-    f.cumulative_rms_point = cnt ? dist / static_cast<double>(cnt) : kNaN;
+    f.cumulative_rms = std::sqrt(mse[k] / static_cast<double>(fc.size()));
+    f.cumulative_rms_point = dist_cnt[k] ? dist[k] / static_cast<double>(dist_cnt[k]) : kNaN;
     out.push_back(f);
   }
   return out;
