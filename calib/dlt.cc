@@ -72,6 +72,10 @@ DltEstimate SolveDlt(const std::vector<Eigen::Vector3d>& points_mm,
   pn << p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7), p(8), p(9), p(10), p(11);
   out.projection = T2.inverse() * pn * T3;
   out.projection /= out.projection.block<1, 3>(2, 0).norm();
+  // Sign: the points lie in front of the camera (positive third coordinate).
+  double depth = 0;
+  for (int i = 0; i < n; ++i) depth += out.projection.row(2).dot(points_mm[i].homogeneous());
+  if (depth < 0) out.projection = -out.projection;
   double sum = 0;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d q = out.projection * points_mm[i].homogeneous();

@@ -12,7 +12,9 @@
 
 namespace artiface::calib {
 
-/// A DLT estimate: P ~ K [A | t] with pixels = P x (homogeneous), and its fit.
+/// A DLT estimate: P ~ K [A | t] with pixels = P x (homogeneous), and its fit. P is scaled
+/// so that its third row's first three entries have unit norm and the points have positive
+/// depth (third coordinate of P x).
 struct DltEstimate {
   Eigen::Matrix<double, 3, 4> projection;
   /// RMS of the 2D reprojection distance of the linear solution, px.

@@ -1,0 +1,421 @@
+#include "calib/detect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <opencv2/aruco.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "calib/dlt.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+
+namespace artiface::calib {
+namespace {
+
+cv::Mat ToGrey(const cv::Mat& image) {
+  if (image.channels() == 1) return image;
+  cv::Mat grey;
+  cv::cvtColor(image, grey, image.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return grey;
+}
+
+bool ParseView(const std::string& s, View& v) {
+  if (s == "front") {
+    v = View::kFront;
+    return true;
+  }
+  if (s == "profile") {
+    v = View::kProfile;
+    return true;
+  }
+  return false;
+}
+
+double Bilinear(const cv::Mat& g, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= g.cols || y0 + 1 >= g.rows) return -1;
+  const double fx = x - x0, fy = y - y0;
+  const uint8_t* r0 = g.ptr<uint8_t>(y0);
+  const uint8_t* r1 = g.ptr<uint8_t>(y0 + 1);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+}
+
+/// An edge of a marker as a curve: a + t d + s(t) n with s(t) = c0 + c1 t + c2 t^2 (the
+/// quadratic term follows the curvature that lens distortion gives a straight edge).
+struct EdgeCurve {
+  Eigen::Vector2d a, d, n;
+  Eigen::Vector3d c;
+  Eigen::Vector2d At(double t) const { return a + t * d + (c(0) + t * (c(1) + t * c(2))) * n; }
+  Eigen::Vector2d Tangent(double t) const { return d + (c(1) + 2 * t * c(2)) * n; }
+};
+
+/// Refines a marker's four corners as the intersections of curves fitted to its four outer
+/// edges. Along each edge the image is sampled across it, and the edge point is where the
+/// profile crosses halfway between the black border and the white margin: unbiased for a
+/// straight edge, unlike corner detectors on an L-shaped corner. Returns false (corners
+/// unchanged) if an edge has too few clear samples.
+bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners) {
+  std::array<Eigen::Vector2d, 4> c;
+  for (int i = 0; i < 4; ++i) c[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
+  const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::array<EdgeCurve, 4> edges;
+    std::array<double, 4> lengths{};
+    for (int e = 0; e < 4; ++e) {
+      const Eigen::Vector2d a = c[e], b = c[(e + 1) % 4];
+      const double len = (b - a).norm();
+      if (len < 8) return false;
+      lengths[e] = len;
+      const Eigen::Vector2d d = (b - a) / len;
+      Eigen::Vector2d nrm(-d.y(), d.x());
+      if (nrm.dot(0.5 * (a + b) - centre) < 0) nrm = -nrm;  // outwards
+      std::vector<Eigen::Vector2d> ts;  // (t, s) samples
+      // Sample across the edge no farther than the black border's width (a sixth of the
+      // marker's extent across this edge), else an inner white bit spoils the black level.
+      const Eigen::Vector2d opposite = 0.5 * (c[(e + 2) % 4] + c[(e + 3) % 4]);
+      const double cell = std::abs((opposite - a).dot(nrm)) / 6.0;
+      const double reach = std::clamp(0.75 * cell, 1.5, 5.0);
+      for (double t = 0.15 * len; t <= 0.85 * len; t += 0.5) {
+        const Eigen::Vector2d base = a + t * d;
+        constexpr int kSteps = 33;
+        double prof[kSteps];
+        bool ok = true;
+        for (int k = 0; k < kSteps; ++k) {
+          const double sk = -reach + 2 * reach * k / (kSteps - 1);
+          const Eigen::Vector2d q = base + sk * nrm;
+          prof[k] = Bilinear(grey, q.x(), q.y());
+          if (prof[k] < 0) ok = false;
+        }
+        if (!ok) continue;
+        const double black = 0.5 * (prof[0] + prof[1]);
+        const double white = 0.5 * (prof[kSteps - 1] + prof[kSteps - 2]);
+        if (white - black < 50) continue;
+        const double mid = 0.5 * (black + white);
+        int crossings = 0;
+        double s_cross = 0;
+        for (int k = 0; k + 1 < kSteps; ++k) {
+          if ((prof[k] - mid) * (prof[k + 1] - mid) <= 0 && prof[k] != prof[k + 1]) {
+            const double f = (mid - prof[k]) / (prof[k + 1] - prof[k]);
+            s_cross = -reach + 2 * reach * (k + f) / (kSteps - 1);
+            ++crossings;
+          }
+        }
+        if (crossings != 1) continue;
+        ts.emplace_back(t, s_cross);
+      }
+      if (ts.size() < 12) return false;
+      // Least squares line s = c0 + c1 t (t scaled by the length for conditioning). A
+      // quadratic term for the lens's curvature was tried: its extrapolation to the corners
+      // costs more in noise than the curvature (about 0.05 px here) it removes.
+      Eigen::Matrix2d ata = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d atb = Eigen::Vector2d::Zero();
+      for (const auto& p : ts) {
+        const Eigen::Vector2d row(1, p.x() / len);
+        ata += row * row.transpose();
+        atb += row * p.y();
+      }
+      const Eigen::Vector2d k = ata.ldlt().solve(atb);
+      edges[e] = EdgeCurve{a, d, nrm, Eigen::Vector3d(k(0), k(1) / len, 0)};
+    }
+    std::array<Eigen::Vector2d, 4> refined;
+    for (int i = 0; i < 4; ++i) {
+      const EdgeCurve& e0 = edges[(i + 3) % 4];  // edge ending at corner i
+      const EdgeCurve& e1 = edges[i];            // edge starting at corner i
+      double t0 = lengths[(i + 3) % 4], t1 = 0;
+      for (int it = 0; it < 10; ++it) {  // Newton on e0(t0) = e1(t1)
+        const Eigen::Vector2d r = e0.At(t0) - e1.At(t1);
+        Eigen::Matrix2d j;
+        j.col(0) = e0.Tangent(t0);
+        j.col(1) = -e1.Tangent(t1);
+        if (std::abs(j.determinant()) < 1e-3) return false;
+        const Eigen::Vector2d step = -j.inverse() * r;
+        t0 += step(0);
+        t1 += step(1);
+        if (step.norm() < 1e-9) break;
+      }
+      refined[i] = 0.5 * (e0.At(t0) + e1.At(t1));
+      if (!refined[i].allFinite() || (refined[i] - c[i]).norm() > 4) return false;
+    }
+    c = refined;
+  }
+  for (int i = 0; i < 4; ++i) {
+    corners[i] = cv::Point2f(static_cast<float>(c[i].x()), static_cast<float>(c[i].y()));
+  }
+  return true;
+}
+
+}  // namespace
+
+FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
+                                const CalibObject& object, int frame_index) {
+  ARTIFACE_CHECK(object.detection == DetectionKind::kAruco);
+  const cv::Mat grey = ToGrey(image);
+  if (grey.cols < rig.camera.width_px || grey.rows < rig.camera.height_px) {
+    throw InputError("frame " + std::to_string(frame_index) + ": image is " +
+                     std::to_string(grey.cols) + "x" + std::to_string(grey.rows) +
+                     ", the rig's sensor " + std::to_string(rig.camera.width_px) + "x" +
+                     std::to_string(rig.camera.height_px));
+  }
+  const cv::Ptr<cv::aruco::Dictionary> dict =
+      cv::aruco::getPredefinedDictionary(object.dictionary_id);
+  cv::Ptr<cv::aruco::DetectorParameters> params = cv::aruco::DetectorParameters::create();
+  params->cornerRefinementMethod = cv::aruco::CORNER_REFINE_NONE;  // refined below
+  std::map<int, const ObjectMarker*> by_id;
+  for (const auto& m : object.markers) by_id[m.marker_id] = &m;
+
+  FrameDetection out;
+  out.observations.frame_index = frame_index;
+  for (View v : {View::kFront, View::kProfile}) {
+    const ViewRegion& r = rig.Region(v);
+    const bool mirrored = v == View::kProfile;
+    cv::Mat roi = grey(cv::Rect(r.x, r.y, r.width, r.height)).clone();
+    if (mirrored) cv::flip(roi, roi, 1);
+    std::vector<std::vector<cv::Point2f>> corners;
+    std::vector<int> ids;
+    cv::aruco::detectMarkers(roi, dict, corners, ids, params);
+    for (size_t i = 0; i < ids.size(); ++i) {
+      auto it = by_id.find(ids[i]);
+      if (it == by_id.end()) continue;  // a marker of the dictionary not on this object
+      double shortest = 1e300, longest = 0;
+      for (int c = 0; c < 4; ++c) {
+        const double len = cv::norm(corners[i][static_cast<size_t>(c)] - corners[i][static_cast<size_t>((c + 1) % 4)]);
+        shortest = std::min(shortest, len);
+        longest = std::max(longest, len);
+      }
+      // A marker seen very obliquely has edges a few pixels apart: its corners are poorly
+      // located; drop it rather than bias the fit.
+      if (shortest < 0.5 * longest || shortest < 16) {
+        for (int c = 0; c < 4; ++c) {
+          out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
+                                  "marker " + std::to_string(ids[i]) + ": seen too obliquely"});
+        }
+        continue;
+      }
+      if (!RefineMarkerCorners(roi, corners[i])) {
+        for (int c = 0; c < 4; ++c) {
+          out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
+                                  "marker " + std::to_string(ids[i]) +
+                                      ": its edges are too short or unclear to refine"});
+        }
+        continue;
+      }
+      out.markers_found[static_cast<int>(v)].push_back(ids[i]);
+      for (int c = 0; c < 4; ++c) {
+        const cv::Point2f& p = corners[i][static_cast<size_t>(c)];
+        Eigen::Vector2d px(mirrored ? r.x + (r.width - 1) - p.x : r.x + p.x, r.y + p.y);
+        out.observations.views[static_cast<int>(v)].push_back(
+            {it->second->corner_point_ids[static_cast<size_t>(c)], px});
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<Seed> LoadSeeds(const std::filesystem::path& path, const CalibObject& object) {
+  const std::string text = ReadFile(path);
+  std::istringstream in(text);
+  std::string raw;
+  int line = 0;
+  std::vector<Seed> out;
+  while (std::getline(in, raw)) {
+    ++line;
+    const std::string s = raw.substr(0, raw.find('#'));
+    std::istringstream ls(s);
+    std::string key, view;
+    if (!(ls >> key)) continue;
+    Seed seed;
+    double x = 0, y = 0;
+    const std::string where = path.string() + ":" + std::to_string(line) + ": ";
+    if (key != "seed" || !(ls >> seed.frame_index >> view >> seed.point_id >> x >> y)) {
+      throw InputError(where + "expected 'seed <frame> <front|profile> <point_id> <x> <y>'");
+    }
+    if (!ParseView(view, seed.view)) {
+      throw InputError(where + "unknown view '" + view + "' (front or profile)");
+    }
+    if (!object.points_mm.count(seed.point_id)) {
+      throw InputError(where + "point " + std::to_string(seed.point_id) +
+                       " is not in the calibration object");
+    }
+    seed.pixel_px = Eigen::Vector2d(x, y);
+    out.push_back(seed);
+  }
+  return out;
+}
+
+std::optional<Eigen::Vector2d> DotCentroid(const cv::Mat& grey, const Eigen::Vector2d& guess,
+                                           int radius_px, double expected_radius_px,
+                                           const ViewRegion& region, std::string* why) {
+  auto fail = [&](const std::string& w) -> std::optional<Eigen::Vector2d> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  const int cx = static_cast<int>(std::lround(guess.x())), cy = static_cast<int>(std::lround(guess.y()));
+  const int x0 = cx - radius_px, y0 = cy - radius_px, size = 2 * radius_px + 1;
+  if (x0 < region.x || y0 < region.y || x0 + size > region.x + region.width ||
+      y0 + size > region.y + region.height) {
+    return fail("too close to the edge of the view");
+  }
+  cv::Mat win;
+  grey(cv::Rect(x0, y0, size, size)).convertTo(win, CV_64F);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(win, &lo, &hi);
+  // Background: the median of the window's border.
+  std::vector<double> border;
+  for (int i = 0; i < size; ++i) {
+    border.push_back(win.at<double>(0, i));
+    border.push_back(win.at<double>(size - 1, i));
+    border.push_back(win.at<double>(i, 0));
+    border.push_back(win.at<double>(i, size - 1));
+  }
+  std::nth_element(border.begin(), border.begin() + border.size() / 2, border.end());
+  const double bg = border[border.size() / 2];
+  if (bg - lo < 40) return fail("no dark dot near the prediction");
+  const double thr = 0.5 * (bg + lo);
+  cv::Mat mask = win < thr;
+  cv::Mat labels;
+  const int n = cv::connectedComponents(mask, labels, 8, CV_32S);
+  // The component nearest the centre of the window.
+  int best = -1;
+  double best_d = 1e300;
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const int l = labels.at<int>(y, x);
+      if (l == 0) continue;
+      const double d = std::hypot(x - radius_px, y - radius_px);
+      if (d < best_d) {
+        best_d = d;
+        best = l;
+      }
+    }
+  }
+  if (best < 1 || n < 2) return fail("no dark dot near the prediction");
+  // The blob grown by 2 px (to include its anti-aliased edge), weights bg - I.
+  cv::Mat blob = labels == best;
+  cv::Mat grown;
+  cv::dilate(blob, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
+  double sw = 0, sx = 0, sy = 0;
+  int area = 0;
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      if (blob.at<uint8_t>(y, x)) ++area;
+      if (!grown.at<uint8_t>(y, x)) continue;
+      if (x == 0 || y == 0 || x == size - 1 || y == size - 1) {
+        return fail("the dot touches the search window (not isolated)");
+      }
+      if (labels.at<int>(y, x) != 0 && labels.at<int>(y, x) != best) {
+        return fail("another dark blob touches the dot (ambiguous)");
+      }
+      const double w = std::max(0.0, bg - win.at<double>(y, x));
+      sw += w;
+      sx += w * x;
+      sy += w * y;
+    }
+  }
+  const double expected_area = 3.14159 * expected_radius_px * expected_radius_px;
+  if (area < 0.25 * expected_area || area > 3.0 * expected_area) {
+    return fail("blob of " + std::to_string(area) + " px, expected about " +
+                std::to_string(static_cast<int>(expected_area)));
+  }
+  if (sw <= 0) return fail("no contrast");
+  return Eigen::Vector2d(x0 + sx / sw, y0 + sy / sw);
+}
+
+FrameDetection DetectDotsFrame(
+    const cv::Mat& image, const MirrorRig& rig, const CalibObject& object, int frame_index,
+    const std::vector<Seed>& seeds,
+    const std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2>& previous,
+    const DotOptions& options) {
+  ARTIFACE_CHECK(object.detection == DetectionKind::kDots);
+  const cv::Mat grey = ToGrey(image);
+  FrameDetection out;
+  out.observations.frame_index = frame_index;
+  for (View v : {View::kFront, View::kProfile}) {
+    const int vi = static_cast<int>(v);
+    const ViewRegion& region = rig.Region(v);
+    const std::string what = std::string(ViewName(v)) + " view, frame " + std::to_string(frame_index);
+    // 1. Seeds, snapped to their dots.
+    std::vector<Eigen::Vector3d> pts;
+    std::vector<Eigen::Vector2d> px;
+    std::vector<int> ids;
+    for (const Seed& s : seeds) {
+      if (s.frame_index != frame_index || s.view != v) continue;
+      const auto c = DotCentroid(grey, s.pixel_px, 12, 4, region);
+      pts.push_back(object.Point(s.point_id));
+      px.push_back(c ? *c : s.pixel_px);
+      ids.push_back(s.point_id);
+    }
+    std::optional<Eigen::Matrix<double, 3, 4>> p;
+    if (pts.size() >= 6) {
+      p = SolveDlt(pts, px, what + " (seeds)").projection;
+    } else if (previous[vi]) {
+      p = previous[vi];
+    } else {
+      out.rejected.push_back({frame_index, v, -1,
+                              "only " + std::to_string(pts.size()) +
+                                  " seeds and no previous frame: at least 6 seeds are needed"});
+      continue;
+    }
+    // 2. Predict, snap, refit.
+    std::map<int, Eigen::Vector2d> found;
+    std::map<int, std::string> why_not;
+    for (int round = 0; round < options.rounds; ++round) {
+      found.clear();
+      why_not.clear();
+      for (const auto& [id, x] : object.points_mm) {
+        const Eigen::Vector3d q = *p * x.homogeneous();
+        if (q.z() <= 0) continue;
+        const Eigen::Vector2d pred = q.hnormalized();
+        if (!region.Contains(pred)) continue;
+        // Expected radius of the dot's image: the DLT's local scale.
+        double scale = 0;
+        for (int a = 0; a < 3; ++a) {
+          Eigen::Vector3d dx = Eigen::Vector3d::Zero();
+          dx(a) = 0.5 * object.dot_diameter_mm;
+          scale = std::max(scale, (((*p) * (x + dx).homogeneous()).hnormalized() - pred).norm());
+        }
+        const int win = std::max(5, static_cast<int>(std::ceil(2.2 * scale)) + 3);
+        std::string why;
+        const auto c = DotCentroid(grey, pred, win, 0.8 * scale, region, &why);
+        if (c) {
+          found[id] = *c;
+        } else {
+          why_not[id] = why;
+        }
+      }
+      std::vector<Eigen::Vector3d> fp;
+      std::vector<Eigen::Vector2d> fx;
+      for (const auto& [id, c] : found) {
+        fp.push_back(object.Point(id));
+        fx.push_back(c);
+      }
+      if (fp.size() < 6) break;
+      try {
+        p = SolveDlt(fp, fx, what).projection;
+      } catch (const InputError&) {
+        break;
+      }
+    }
+    // 3. Reject dots far from the refitted DLT (wrong blob, damaged dot). The DLT has no
+    //    distortion, so the tolerance is loose; the calibration rejects finer outliers.
+    for (const auto& [id, c] : found) {
+      const Eigen::Vector2d pred = (*p * object.Point(id).homogeneous()).hnormalized();
+      if ((pred - c).norm() > options.max_residual_px) {
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "%.2f px from the DLT prediction", (pred - c).norm());
+        out.rejected.push_back({frame_index, v, id, buf});
+        continue;
+      }
+      out.observations.views[vi].push_back({id, c});
+    }
+    for (const auto& [id, w] : why_not) out.rejected.push_back({frame_index, v, id, w});
+    out.dlt[vi] = p;
+  }
+  return out;
+}
+
+}  // namespace artiface::calib
