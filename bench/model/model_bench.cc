@@ -2,6 +2,8 @@
 // memory-bandwidth floor of any work that reads the data once).
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <limits>
 #include <map>
 
@@ -37,13 +39,32 @@ void BM_CopyData(benchmark::State& state) {
   state.counters["points"] = obs.num_points();
 }
 
+// Seconds to copy a matrix once (median of repeated copies), measured in the same run.
+double CopySeconds(const Eigen::MatrixXd& x) {
+  std::vector<double> t;
+  Eigen::MatrixXd y;
+  for (int k = 0; k < 21; ++k) {
+    const auto a = std::chrono::steady_clock::now();
+    y = x;
+    benchmark::DoNotOptimize(y.data());
+    t.push_back(std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count());
+  }
+  std::nth_element(t.begin(), t.begin() + 10, t.end());
+  return t[10];
+}
+
 void BM_BuildModel(benchmark::State& state, const char* recipe_name) {
   const Observations& obs = Table(static_cast<int>(state.range(0))).obs;
   const Recipe recipe = formats::LoadRecipe(recipe_name).recipe;
+  double seconds = 0;
   for (auto _ : state) {
+    const auto a = std::chrono::steady_clock::now();
     LinearModel m = BuildModel(obs, recipe);
     benchmark::DoNotOptimize(m.coef.data());
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
   }
+  // How many copies of the data matrix one build costs.
+  state.counters["x_copy"] = seconds / static_cast<double>(state.iterations()) / CopySeconds(obs.coords);
   state.counters["observations"] = obs.num_observations();
   state.counters["points"] = obs.num_points();
 }
@@ -63,10 +84,15 @@ void BM_InvertFrame(benchmark::State& state) {
   const Inverter inv(m);
   Eigen::VectorXd x = t.obs.coords.row(5).transpose();
   if (state.range(0)) x.segment(30, 12).setConstant(std::numeric_limits<double>::quiet_NaN());  // 4 points missing
+  double seconds = 0;
   for (auto _ : state) {
+    const auto a = std::chrono::steady_clock::now();
     Eigen::VectorXd p = inv.Solve(x);
     benchmark::DoNotOptimize(p.data());
+    seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
   }
+  const Eigen::MatrixXd frame = x.transpose();
+  state.counters["x_copy"] = seconds / static_cast<double>(state.iterations()) / CopySeconds(frame);
 }
 
 void BM_MeasureFrame(benchmark::State& state) {

@@ -130,6 +130,26 @@ TEST(ModelCli, InvertAndSynthesizeAgree) {
   EXPECT_NEAR(std::stod(params[0].at("skin1")), 0, 1e-6);
 }
 
+TEST(ModelCli, CompareAndPredictGroupPrintMachineReadableFigures) {
+  const fs::path dir = Scratch("compare");
+  ASSERT_EQ(RunArtiface("demo --out " + (dir / "demo").string(), dir).exit_code, 0);
+  const std::string table = (dir / "demo" / "articulation.csv").string();
+  RunResult cmp = RunArtiface("model compare --from " + (dir / "demo" / "ms.json").string() + " --to " +
+                                  (dir / "demo" / "av.json").string() + " --data " + table + " --format json", dir);
+  ASSERT_EQ(cmp.exit_code, 0) << cmp.err;
+  EXPECT_THAT(cmp.out, HasSubstr("\"rms_through\""));
+  EXPECT_THAT(cmp.out, HasSubstr("\"correlations\""));
+  const fs::path pred = dir / "pred.json";
+  RunResult gp = RunArtiface("model predict-group --data " + table + " --recipe av --from skin --to incisor --out " +
+                                 pred.string() + " --format json", dir);
+  ASSERT_EQ(gp.exit_code, 0) << gp.err;
+  EXPECT_THAT(gp.out, HasSubstr("\"nested_loo_rms\""));
+  EXPECT_TRUE(fs::exists(pred));
+  RunResult bad = RunArtiface("model predict-group --data " + table + " --recipe av --from skin --to tongue", dir);
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_THAT(bad.err, HasSubstr("unknown group 'tongue'"));
+}
+
 struct BadCase {
   const char* name;
   const char* csv;
