@@ -241,3 +241,19 @@ TEST(Recording, BadInputsAreClearErrors) {
 
 }  // namespace
 }  // namespace artiface::capture
+
+namespace artiface::capture {
+namespace {
+
+TEST(Crc32, MatchesTheStandardCheckValue) {
+  const std::string check = "123456789";
+  EXPECT_EQ(Crc32(reinterpret_cast<const uint8_t*>(check.data()), check.size()), 0xCBF43926u);
+  // Incremental over unaligned pieces equals one pass.
+  std::vector<uint8_t> data(1000);
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<uint8_t>(i * 31 + 7);
+  const uint32_t whole = Crc32(data.data(), data.size());
+  EXPECT_EQ(Crc32(data.data() + 333, 667, Crc32(data.data(), 333)), whole);
+}
+
+}  // namespace
+}  // namespace artiface::capture
