@@ -1,7 +1,9 @@
 // Intra-only lossless coding of single frames with FFmpeg's libavcodec (HuffYUV in FFmpeg's
 // "ffvhuff" variant, FFV1 with every frame a keyframe) or no coding at all (raw). Every
 // encoded frame decodes on its own, which is what makes frame-exact random access and
-// crash-safe recording simple. See docs/capture.md for the measured speeds.
+// crash-safe recording simple. A frame is cut into horizontal slices coded independently,
+// one thread each, so that coding and decoding use both cores. See docs/capture.md for the
+// measured speeds.
 #pragma once
 
 #include <cstdint>
@@ -22,23 +24,27 @@ Codec ParseCodec(const std::string& name, const std::string& what);
 
 class LosslessEncoder {
  public:
-  LosslessEncoder(Codec codec, int width, int height, PixelFormat format);
+  /// `slices` horizontal bands coded in parallel (1 = one thread).
+  LosslessEncoder(Codec codec, int width, int height, PixelFormat format, int slices = 2);
   ~LosslessEncoder();
   LosslessEncoder(const LosslessEncoder&) = delete;
   LosslessEncoder& operator=(const LosslessEncoder&) = delete;
 
-  /// Codec configuration the decoder needs (HuffYUV's tables), possibly empty.
+  /// Codec configuration the decoder needs (slice layout and each slice's codec
+  /// configuration); empty for raw.
   const std::vector<uint8_t>& extradata() const { return extradata_; }
   /// Encodes one image (the encoder's size and format) into `out` (replaced).
   void Encode(const cv::Mat& image, std::vector<uint8_t>& out);
 
  private:
-  struct Impl;
+  struct Slice;
   Codec codec_;
   int width_, height_;
   PixelFormat format_;
   std::vector<uint8_t> extradata_;
-  std::unique_ptr<Impl> impl_;
+  std::vector<std::unique_ptr<Slice>> slices_;
+  std::vector<std::vector<uint8_t>> slice_out_;
+  cv::Mat scratch_;
 };
 
 class LosslessDecoder {
@@ -54,11 +60,11 @@ class LosslessDecoder {
   void Decode(const uint8_t* data, size_t size, cv::Mat& out);
 
  private:
-  struct Impl;
+  struct Slice;
   Codec codec_;
   int width_, height_;
   PixelFormat format_;
-  std::unique_ptr<Impl> impl_;
+  std::vector<std::unique_ptr<Slice>> slices_;
 };
 
 /// CRC-32 (IEEE 802.3) of a byte range.

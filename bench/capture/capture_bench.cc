@@ -1,7 +1,8 @@
 // Recording and reading speed at 1280x720 on realistic frames (the synthetic scene): the
 // recorder's throughput per codec as a ratio to a 60 frames/s camera, the file size as a
 // ratio to raw, sequential decoding, and frame-exact random access (ours against OpenCV's
-// CAP_PROP_POS_FRAMES seek on the same kind of file). One core.
+// CAP_PROP_POS_FRAMES seek on the same kind of file). Wall-clock times: HuffYUV and FFV1 code
+// a frame as two slices on two threads.
 #include <benchmark/benchmark.h>
 
 #include <chrono>
@@ -109,12 +110,13 @@ void BM_RecordingRandomAccess(benchmark::State& state) {
   std::mt19937 rng(1);
   std::uniform_int_distribution<int64_t> pick(0, reader.FrameCount() - 1);
   for (auto _ : state) benchmark::DoNotOptimize(reader.ReadAt(pick(rng)).image.data);
-  state.counters["ms_per_frame"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert) ;
+  state.counters["ms_per_frame"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) / 1000.0,
+      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
   state.counters["open_ms_per_1000_frames"] = open_ms * 1000.0 / static_cast<double>(reader.FrameCount());
   state.SetLabel(CodecName(codec));
 }
-BENCHMARK(BM_RecordingRandomAccess)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RecordingRandomAccess)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 std::filesystem::path MakeMkv() {
   const auto path = BenchDir() / "random_ffv1_opencv.mkv";
@@ -134,7 +136,7 @@ void BM_VideoFileRandomAccess(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(src.ReadAt(pick(rng)).image.data);
   state.SetLabel("FFmpeg index, FFV1 mkv (GOP 12, OpenCV-written)");
 }
-BENCHMARK(BM_VideoFileRandomAccess)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_VideoFileRandomAccess)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 void BM_OpenCvSeekBaseline(benchmark::State& state) {
   cv::VideoCapture cap(MakeMkv().string(), cv::CAP_FFMPEG);
@@ -148,7 +150,7 @@ void BM_OpenCvSeekBaseline(benchmark::State& state) {
   }
   state.SetLabel("OpenCV CAP_PROP_POS_FRAMES, same file");
 }
-BENCHMARK(BM_OpenCvSeekBaseline)->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK(BM_OpenCvSeekBaseline)->Unit(benchmark::kMillisecond)->Iterations(10)->UseRealTime();
 
 void BM_MemcpyFrameBaseline(benchmark::State& state) {
   std::vector<uint8_t> a(1280 * 720 * 3, 3), b(a.size());
