@@ -1,7 +1,7 @@
 artiface_add_library(NAME cli
-  SRCS cmd_model.cc cmd_demo.cc
+  SRCS cmd_model.cc cmd_demo.cc cmd_synth.cc
   PUBLIC_LINK CLI11::CLI11 Artiface::util Artiface::model Artiface::formats Artiface::report
-)
+              Artiface::synth Artiface::capture)
 add_executable(artiface main.cc)
 target_link_libraries(artiface PRIVATE Artiface::cli)
 artiface_set_warnings(artiface)
