@@ -1,0 +1,44 @@
+// From a session's stored per-frame results to the articulation table the models are
+// built from: propose each item's representative frame, then gather those frames.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "model/observations.h"
+#include "pipeline/job.h"
+#include "session/store.h"
+
+namespace artiface::pipeline {
+
+/// Bits of FrameResult::flags (docs/session.md).
+enum FrameFlags : std::int64_t {
+  kFlagMarkerMissing = 1,  ///< at least one marker hidden or lost (its points are NaN)
+  kFlagUnusable = 2,       ///< no face, lost lock, wrong chroma key: nothing measured
+};
+
+/// The order of points and measures in a session's frame results, kept in the session as
+/// the station file "result_layout" (JSON {"points": [...], "measures": [...]}).
+struct ResultLayout {
+  std::vector<std::string> points;
+  std::vector<std::string> measures;
+};
+void PutResultLayout(session::SessionStore& store, const ResultLayout& layout);
+/// Throws InputError if the session has no result layout yet (nothing tracked).
+ResultLayout GetResultLayout(session::SessionStore& store);
+
+/// For every corpus item with tracked takes, proposes the centre of the steadiest window of
+/// `window` usable frames (not rejected, not unusable) over its takes; an item whose
+/// representative the researcher chose is left alone. Returns the items with no proposal.
+std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& store, int window,
+                                                     const JobContext& job = {});
+
+struct AssembledTable {
+  model::Observations obs;             ///< one row per item: its representative frame
+  std::vector<std::string> skipped;    ///< "code: reason" for items left out
+};
+
+/// Gathers the representative frame of each item (id and label: the item's code).
+AssembledTable AssembleTable(session::SessionStore& store);
+
+}  // namespace artiface::pipeline
