@@ -345,6 +345,7 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
                        "oblique angle");
     }
   }
+  result.dlt_initial = dlt_cam;
   // 3. Mirror from the two DLT cameras (object frame of the reference frame): the profile
   //    camera is the front camera composed with the reflection x -> D x + 2 d n.
   const Eigen::Matrix3d rf_rot = dlt_cam[0].cam_from_world.leftCols<3>();

@@ -92,6 +92,8 @@ struct CalibrationResult {
   std::string used;
   std::string choice_reason;
   int reference_frame_index = 0;
+  /// The linear DLT cameras of the reference frame (object frame), before refinement.
+  std::array<ViewCamera, 2> dlt_initial;
   std::vector<std::string> warnings;  // skipped frames and the like
 
   const ModelFit& Used() const { return used == "mirror" ? mirror : two_dlt; }

@@ -59,7 +59,35 @@ struct EdgeCurve {
 /// profile crosses halfway between the black border and the white margin: unbiased for a
 /// straight edge, unlike corner detectors on an L-shaped corner. Returns false (corners
 /// unchanged) if an edge has too few clear samples.
-bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners) {
+/// Maps between the pixels of a (possibly flipped) view region and the sensor's, and
+/// removes lens distortion when the lens is known.
+struct RegionMap {
+  const ViewRegion* region = nullptr;
+  bool mirrored = false;
+  const Intrinsics* lens = nullptr;
+  Eigen::Vector2d ToSensor(const Eigen::Vector2d& p) const {
+    return {mirrored ? region->x + (region->width - 1) - p.x() : region->x + p.x(),
+            region->y + p.y()};
+  }
+  Eigen::Vector2d FromSensor(const Eigen::Vector2d& p) const {
+    return {mirrored ? region->x + (region->width - 1) - p.x() : p.x() - region->x,
+            p.y() - region->y};
+  }
+  /// Into the space where edges are straight (the undistorted image, in pixels).
+  Eigen::Vector2d Straighten(const Eigen::Vector2d& roi_px) const {
+    if (!lens) return roi_px;
+    const Eigen::Vector2d n = UndistortToNormalised(*lens, ToSensor(roi_px));
+    return {lens->fx_px * n.x() + lens->cx_px, lens->fy_px * n.y() + lens->cy_px};
+  }
+  Eigen::Vector2d Unstraighten(const Eigen::Vector2d& p) const {
+    if (!lens) return p;
+    const Eigen::Vector2d n((p.x() - lens->cx_px) / lens->fx_px, (p.y() - lens->cy_px) / lens->fy_px);
+    return FromSensor(DistortAndMap(*lens, n));
+  }
+};
+
+bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners,
+                         const RegionMap& map) {
   std::array<Eigen::Vector2d, 4> c;
   for (int i = 0; i < 4; ++i) c[i] = Eigen::Vector2d(corners[i].x, corners[i].y);
   const Eigen::Vector2d centre = 0.25 * (c[0] + c[1] + c[2] + c[3]);
@@ -106,7 +134,9 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners)
           }
         }
         if (crossings != 1) continue;
-        ts.emplace_back(t, s_cross);
+        // The edge point, in the space where edges are straight, in the edge's frame.
+        const Eigen::Vector2d q = map.Straighten(base + s_cross * nrm) - map.Straighten(a);
+        ts.emplace_back(q.dot(d), q.dot(nrm));
       }
       if (ts.size() < 12) return false;
       // Least squares line s = c0 + c1 t (t scaled by the length for conditioning). A
@@ -120,7 +150,7 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners)
         atb += row * p.y();
       }
       const Eigen::Vector2d k = ata.ldlt().solve(atb);
-      edges[e] = EdgeCurve{a, d, nrm, Eigen::Vector3d(k(0), k(1) / len, 0)};
+      edges[e] = EdgeCurve{map.Straighten(a), d, nrm, Eigen::Vector3d(k(0), k(1) / len, 0)};
     }
     std::array<Eigen::Vector2d, 4> refined;
     for (int i = 0; i < 4; ++i) {
@@ -138,7 +168,7 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners)
         t1 += step(1);
         if (step.norm() < 1e-9) break;
       }
-      refined[i] = 0.5 * (e0.At(t0) + e1.At(t1));
+      refined[i] = map.Unstraighten(0.5 * (e0.At(t0) + e1.At(t1)));
       if (!refined[i].allFinite() || (refined[i] - c[i]).norm() > 4) return false;
     }
     c = refined;
@@ -152,7 +182,8 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners)
 }  // namespace
 
 FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
-                                const CalibObject& object, int frame_index) {
+                                const CalibObject& object, int frame_index,
+                                const Intrinsics* lens) {
   ARTIFACE_CHECK(object.detection == DetectionKind::kAruco);
   const cv::Mat grey = ToGrey(image);
   if (grey.cols < rig.camera.width_px || grey.rows < rig.camera.height_px) {
@@ -189,14 +220,18 @@ FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
       }
       // A marker seen very obliquely has edges a few pixels apart: its corners are poorly
       // located; drop it rather than bias the fit.
-      if (shortest < 0.5 * longest || shortest < 16) {
+      if (shortest < 0.6 * longest || shortest < 16) {
         for (int c = 0; c < 4; ++c) {
           out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
                                   "marker " + std::to_string(ids[i]) + ": seen too obliquely"});
         }
         continue;
       }
-      if (!RefineMarkerCorners(roi, corners[i])) {
+      RegionMap map;
+      map.region = &r;
+      map.mirrored = mirrored;
+      map.lens = lens;
+      if (!RefineMarkerCorners(roi, corners[i], map)) {
         for (int c = 0; c < 4; ++c) {
           out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
                                   "marker " + std::to_string(ids[i]) +
@@ -416,6 +451,95 @@ FrameDetection DetectDotsFrame(
     out.dlt[vi] = p;
   }
   return out;
+}
+
+SequenceDetector::SequenceDetector(const MirrorRig& rig, const CalibObject& object,
+                                   std::vector<Seed> seeds)
+    : rig_(rig), object_(object), seeds_(std::move(seeds)) {}
+
+void SequenceDetector::Add(const cv::Mat& image, int frame_index) {
+  ++frames_added_;
+  FrameDetection d;
+  if (object_.detection == DetectionKind::kAruco) {
+    d = DetectArucoFrame(image, rig_, object_, frame_index);
+    images_.emplace_back(frame_index, ToGrey(image).clone());
+  } else {
+    std::vector<Seed> mine;
+    for (const Seed& s : seeds_) {
+      if (s.frame_index == frame_index) mine.push_back(s);
+    }
+    d = DetectDotsFrame(image, rig_, object_, frame_index, mine, previous_);
+    for (int v = 0; v < 2; ++v) {
+      if (d.dlt[v]) previous_[v] = d.dlt[v];
+    }
+  }
+  for (int v = 0; v < 2; ++v) {
+    markers_seen_[v].insert(markers_seen_[v].end(), d.markers_found[v].begin(),
+                            d.markers_found[v].end());
+  }
+  rejected_.insert(rejected_.end(), d.rejected.begin(), d.rejected.end());
+  frames_.push_back(std::move(d.observations));
+}
+
+void SequenceDetector::RedetectWithLens(const Intrinsics& lens) {
+  if (object_.detection != DetectionKind::kAruco) return;
+  frames_.clear();
+  rejected_.clear();
+  markers_seen_ = {};
+  for (const auto& [index, grey] : images_) {
+    FrameDetection d = DetectArucoFrame(grey, rig_, object_, index, &lens);
+    for (int v = 0; v < 2; ++v) {
+      markers_seen_[v].insert(markers_seen_[v].end(), d.markers_found[v].begin(),
+                              d.markers_found[v].end());
+    }
+    rejected_.insert(rejected_.end(), d.rejected.begin(), d.rejected.end());
+    frames_.push_back(std::move(d.observations));
+  }
+}
+
+std::vector<int> SequenceDetector::MarkersNeverFound(View view) const {
+  std::vector<int> out;
+  const auto& seen = markers_seen_[static_cast<int>(view)];
+  for (const auto& m : object_.markers) {
+    if (std::find(seen.begin(), seen.end(), m.marker_id) == seen.end()) out.push_back(m.marker_id);
+  }
+  return out;
+}
+
+std::vector<FrameObservations> SequenceDetector::Finish() const {
+  if (frames_added_ == 0) throw InputError("no frames to calibrate from");
+  for (View v : {View::kFront, View::kProfile}) {
+    size_t best = 0;
+    for (const auto& f : frames_) best = std::max(best, f.views[static_cast<int>(v)].size());
+    if (best >= 6) continue;
+    std::string msg = std::string(ViewName(v)) + " view: ";
+    if (object_.detection == DetectionKind::kAruco) {
+      const std::vector<int> missing = MarkersNeverFound(v);
+      msg += "markers not found: ";
+      if (missing.size() == object_.markers.size()) {
+        msg += "none of the object's " + std::to_string(object_.markers.size()) + " markers (" +
+               object_.dictionary_name + " ids";
+      } else {
+        msg += "markers never found (" + object_.dictionary_name + " ids";
+      }
+      for (int id : missing) msg += " " + std::to_string(id);
+      msg += ") in any of " + std::to_string(frames_added_) +
+             " frames; no frame has the 6 points a view needs (is the dictionary right, the "
+             "view region right, the object in view and in focus?)";
+    } else {
+      msg += "at most " + std::to_string(best) + " dots found in any of " +
+             std::to_string(frames_added_) +
+             " frames; a view needs 6 (give at least 6 seeds per view in the first frame)";
+      for (const auto& r : rejected_) {
+        if (r.view == v && r.point_id < 0) {
+          msg += "; frame " + std::to_string(r.frame_index) + ": " + r.reason;
+          break;
+        }
+      }
+    }
+    throw InputError(msg);
+  }
+  return frames_;
 }
 
 }  // namespace artiface::calib

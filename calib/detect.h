@@ -41,9 +41,12 @@ struct FrameDetection {
   std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2> dlt;
 };
 
-/// Detects the object's ArUco markers in both views of an 8-bit grey or BGR image.
+/// Detects the object's ArUco markers in both views of an 8-bit grey or BGR image. Corners
+/// are intersections of lines fitted to the markers' edges; with `lens` (a calibrated
+/// camera) the edge points are undistorted first, so that the edges are straight lines.
 FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
-                                const CalibObject& object, int frame_index);
+                                const CalibObject& object, int frame_index,
+                                const Intrinsics* lens = nullptr);
 
 /// A hand-placed seed: the approximate image of one object point.
 struct Seed {
@@ -73,6 +76,38 @@ FrameDetection DetectDotsFrame(const cv::Mat& image, const MirrorRig& rig,
                                const std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2>&
                                    previous = {},
                                const DotOptions& options = {});
+
+/// The detections of a whole calibration sequence, frame by frame (dots frames without
+/// seeds are predicted from the previous frame's DLT).
+class SequenceDetector {
+ public:
+  SequenceDetector(const MirrorRig& rig, const CalibObject& object, std::vector<Seed> seeds = {});
+  /// Detects the object in one frame. Throws InputError on a bad image size or bad seeds.
+  void Add(const cv::Mat& image, int frame_index);
+  /// The observations of all frames. Throws InputError when a view has no frame with at
+  /// least 6 points; for a coded object the message names the markers that were never
+  /// found (and any found instead).
+  std::vector<FrameObservations> Finish() const;
+  const std::vector<RejectedPoint>& rejected() const { return rejected_; }
+  /// Coded objects: the object's markers never found in a view (for the report).
+  std::vector<int> MarkersNeverFound(View view) const;
+  /// Coded objects: detects every frame again with a calibrated lens, so that the marker
+  /// edges are fitted as straight lines in the undistorted image (the first pass fits them
+  /// in the distorted image, where they bend slightly). Keeps the frames in memory (one
+  /// grey image per frame). No effect for plain dots.
+  void RedetectWithLens(const Intrinsics& lens);
+
+ private:
+  MirrorRig rig_;
+  CalibObject object_;
+  std::vector<Seed> seeds_;
+  std::vector<FrameObservations> frames_;
+  std::vector<std::pair<int, cv::Mat>> images_;  // coded objects: for RedetectWithLens
+  std::vector<RejectedPoint> rejected_;
+  std::array<std::vector<int>, 2> markers_seen_;
+  std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2> previous_;
+  int frames_added_ = 0;
+};
 
 /// Intensity-weighted centroid of the dark blob nearest `guess` in a window of half-size
 /// `radius_px`; nothing if no isolated blob is found (touching the window's edge, or of

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <map>
 #include <random>
 #include <sstream>
 
@@ -326,30 +327,45 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
     }
     const Eigen::Vector3d origin_o = object_from_world * origin_w;
     const Eigen::Matrix3d dir_o_from_cam = object_from_world.rotation * dir_w_from_cam;
+    auto shade = [&](const Eigen::Vector2d& n) {
+      const Eigen::Vector3d d = dir_o_from_cam * Eigen::Vector3d(n.x(), n.y(), 1);
+      Eigen::Vector3d hit;
+      int axis = 0;
+      bool high = false;
+      return HitBox(origin_o, d, s, hit, axis, high) ? texture.Value(hit, axis, high)
+                                                      : kBackground;
+    };
+    // The surface at every pixel corner: a pixel whose four corners agree lies inside one
+    // uniform patch (every feature spans several pixels); the others straddle an edge and
+    // are integrated with ss^2 samples in an n-rooks pattern (all x and all y offsets
+    // distinct), so that an edge nearly aligned with the pixel grid is located to
+    // 1/ss^2 px instead of 1/ss.
+    std::vector<double> corner_value(grid.size());
+    for (size_t g = 0; g < grid.size(); ++g) corner_value[g] = shade(grid[g]);
+    const int samples = ss * ss;
     for (int y = y0; y <= y1; ++y) {
       double* row = image.ptr<double>(y);
       for (int x = x0; x <= x1; ++x) {
         const size_t g = static_cast<size_t>(y - y0) * gw + (x - x0);
+        const double c00 = corner_value[g], c10 = corner_value[g + 1],
+                     c01 = corner_value[g + gw], c11 = corner_value[g + gw + 1];
+        if (c00 == c10 && c00 == c01 && c00 == c11) {
+          row[x] = c00;
+          continue;
+        }
         const Eigen::Vector2d& n00 = grid[g];
         const Eigen::Vector2d& n10 = grid[g + 1];
         const Eigen::Vector2d& n01 = grid[g + gw];
         const Eigen::Vector2d& n11 = grid[g + gw + 1];
         double sum = 0;
-        for (int sy = 0; sy < ss; ++sy) {
-          const double fy = (sy + 0.5) / ss;
-          for (int sx = 0; sx < ss; ++sx) {
-            const double fx = (sx + 0.5) / ss;
-            const Eigen::Vector2d n = (1 - fy) * ((1 - fx) * n00 + fx * n10) +
-                                      fy * ((1 - fx) * n01 + fx * n11);
-            const Eigen::Vector3d d = dir_o_from_cam * Eigen::Vector3d(n.x(), n.y(), 1);
-            Eigen::Vector3d hit;
-            int axis = 0;
-            bool high = false;
-            sum += HitBox(origin_o, d, s, hit, axis, high) ? texture.Value(hit, axis, high)
-                                                            : kBackground;
-          }
+        for (int q = 0; q < samples; ++q) {
+          const double fx = (q + 0.5) / samples;
+          const double fy = ((q * (2 * ss + 1)) % samples + 0.5) / samples;
+          const Eigen::Vector2d n = (1 - fy) * ((1 - fx) * n00 + fx * n10) +
+                                    fy * ((1 - fx) * n01 + fx * n11);
+          sum += shade(n);
         }
-        row[x] = sum / (ss * ss);
+        row[x] = sum / samples;
       }
     }
   }
@@ -371,10 +387,17 @@ std::vector<calib::Seed> SimulatedSeeds(const CalibrationScene& scene,
     for (View v : {View::kFront, View::kProfile}) {
       const auto& obs = f.views[static_cast<int>(v)];
       const size_t n = std::min<size_t>(static_cast<size_t>(options.seeds_per_view), obs.size());
-      // A random choice: a regular one can put all the seeds on one plane (diagonals).
-      std::vector<size_t> order(obs.size());
-      for (size_t i = 0; i < order.size(); ++i) order[i] = i;
-      std::shuffle(order.begin(), order.end(), rng);
+      // Random points, taken from the faces in turn: a regular choice can put every seed on
+      // one plane (the diagonals of two faces), and the DLT needs two planes.
+      std::map<int, std::vector<size_t>> by_face;
+      for (size_t i = 0; i < obs.size(); ++i) by_face[obs[i].point_id / 100].push_back(i);
+      for (auto& [face, idx] : by_face) std::shuffle(idx.begin(), idx.end(), rng);
+      std::vector<size_t> order;
+      for (size_t round = 0; order.size() < obs.size(); ++round) {
+        for (auto& [face, idx] : by_face) {
+          if (round < idx.size()) order.push_back(idx[round]);
+        }
+      }
       for (size_t i = 0; i < n; ++i) {
         const auto& o = obs[order[i]];
         out.push_back({f.frame_index, v, o.point_id,
