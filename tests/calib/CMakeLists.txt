@@ -9,3 +9,8 @@ if(TARGET artiface_synth_calibration)
     SRCS ${PROJECT_SOURCE_DIR}/tests/synth/calibration_scene_test.cc
     LINK Artiface::calib Artiface::synth_calibration)
 endif()
+# The command-line face (cli/cmd_calib.cc), built here until the lead wires it into cli/.
+if(TARGET artiface_synth_calibration AND TARGET CLI11::CLI11)
+  artiface_add_test(NAME calib/cli SRCS cli_test.cc ${PROJECT_SOURCE_DIR}/cli/cmd_calib.cc
+    LINK Artiface::calib Artiface::synth_calibration CLI11::CLI11)
+endif()
