@@ -1,0 +1,12 @@
+# Artiface Studio (Qt6). Qt stays in this folder (docs/architecture.md).
+find_package(Qt6 6.4 REQUIRED COMPONENTS Widgets Concurrent)
+set(CMAKE_AUTOMOC ON)
+artiface_add_library(NAME gui
+  SRCS face_view.cc model_page.cc main_window.cc
+       face_view.h model_page.h main_window.h
+  PUBLIC_LINK Qt6::Widgets Qt6::Concurrent Artiface::model Artiface::formats Artiface::report)
+# Qt's signals/emit keywords clash with glib (Aravis) and libcamera.
+target_compile_definitions(artiface_gui PUBLIC QT_NO_KEYWORDS)
+add_executable(artiface-studio main.cc)
+target_link_libraries(artiface-studio PRIVATE Artiface::gui)
+artiface_set_warnings(artiface-studio)
