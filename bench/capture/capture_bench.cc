@@ -109,10 +109,15 @@ void BM_RecordingRandomAccess(benchmark::State& state) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t_open).count();
   std::mt19937 rng(1);
   std::uniform_int_distribution<int64_t> pick(0, reader.FrameCount() - 1);
-  for (auto _ : state) benchmark::DoNotOptimize(reader.ReadAt(pick(rng)).image.data);
-  state.counters["ms_per_frame"] = benchmark::Counter(
-      static_cast<double>(state.iterations()) / 1000.0,
-      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  const auto t0 = std::chrono::steady_clock::now();
+  int64_t n = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(reader.ReadAt(pick(rng)).image.data);
+    ++n;
+  }
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
+                    static_cast<double>(n);
+  state.counters["x_budget_20ms"] = ms / 20.0;  // below 1: within the labelling budget
   state.counters["open_ms_per_1000_frames"] = open_ms * 1000.0 / static_cast<double>(reader.FrameCount());
   state.SetLabel(CodecName(codec));
 }
