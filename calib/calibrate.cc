@@ -325,6 +325,24 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
     const View view = static_cast<View>(v);
     const DltEstimate e = SolveDlt(rf.points[v], rf.pixels[v], FrameView(rf.frame_index, view));
     dlt_cam[v] = DecomposeProjection(e.projection, rf.points[v], sensor.width_px, sensor.height_px);
+    // Plausibility first: a DLT that does not determine the camera gives garbage
+    // intrinsics (and a random determinant).
+    const Intrinsics& ki = dlt_cam[v].intrinsics;
+    const bool plausible = ki.fx_px > 0 && ki.fy_px > 0 &&
+                           std::abs(std::log(ki.fx_px / ki.fy_px)) < 0.3 &&
+                           std::abs(dlt_cam[v].skew_px) < 0.05 * ki.fx_px &&
+                           ki.cx_px > -0.5 * sensor.width_px && ki.cx_px < 1.5 * sensor.width_px &&
+                           ki.cy_px > -0.5 * sensor.height_px &&
+                           ki.cy_px < 1.5 * sensor.height_px;
+    if (!plausible) {
+      char buf[200];
+      std::snprintf(buf, sizeof buf, "fx %.1f, fy %.1f, skew %.1f, cx %.1f, cy %.1f px",
+                    ki.fx_px, ki.fy_px, dlt_cam[v].skew_px, ki.cx_px, ki.cy_px);
+      throw InputError(FrameView(rf.frame_index, view) +
+                       ": degenerate pose: the DLT gives implausible intrinsics (" + buf +
+                       "); the object is too small, too far or too oblique in this frame: "
+                       "show it larger and facing both views");
+    }
     const double det = dlt_cam[v].cam_from_world.leftCols<3>().determinant();
     if (view == View::kFront && det < 0) {
       throw InputError(FrameView(rf.frame_index, view) +
@@ -335,14 +353,6 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
       throw InputError(FrameView(rf.frame_index, view) +
                        ": the profile view is not a mirror image (determinant +1): are the "
                        "front and profile regions of the rig swapped?");
-    }
-    const double f = dlt_cam[v].intrinsics.fx_px, fy = dlt_cam[v].intrinsics.fy_px;
-    if (!(f > 0) || !(fy > 0) || std::abs(std::log(f / fy)) > 0.5) {
-      throw InputError(FrameView(rf.frame_index, view) +
-                       ": degenerate pose: the DLT gives implausible intrinsics (fx " +
-                       std::to_string(f) + " px, fy " + std::to_string(fy) +
-                       " px); use frames where the object fills more of the view at a less "
-                       "oblique angle");
     }
   }
   result.dlt_initial = dlt_cam;

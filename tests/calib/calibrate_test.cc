@@ -235,6 +235,35 @@ TEST(Calibrate, BadInputGivesClearErrors) {
   EXPECT_THAT(error_of(obj, swapped), HasSubstr("swapped"));
 }
 
+TEST(Calibrate, DegeneratePoseIsAClearError) {
+  // The object 40 times smaller (a 2 mm box, a few pixels across): its images do not
+  // determine the cameras.
+  const MirrorRig rig = StationRig();
+  CalibObject tiny = TwoFaceObject();
+  for (auto& [id, p] : tiny.points_mm) p *= 1.0 / 40;
+  std::vector<FrameObservations> obs = ObserveSequence(rig, TwoFaceObject(), 4, 0.0, 1, nullptr,
+                                                       nullptr);
+  // Re-observe the tiny object at the same poses, with 0.3 px of noise.
+  std::mt19937 rng(2);
+  std::normal_distribution<double> g(0, 0.3);
+  for (size_t k = 0; k < obs.size(); ++k) {
+    const Rigid3 pose = testing::WorldFromObject(static_cast<int>(k), 4);
+    for (int v = 0; v < 2; ++v) {
+      for (auto& o : obs[k].views[v]) {
+        o.pixel_px = *Project(rig, static_cast<View>(v), pose * tiny.Point(o.point_id)) +
+                     Eigen::Vector2d(g(rng), g(rng));
+      }
+    }
+  }
+  try {
+    Calibrate(tiny, Intrinsics{}, obs);
+    FAIL() << "a degenerate configuration was calibrated";
+  } catch (const InputError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("degenerate"));
+    EXPECT_THAT(e.what(), HasSubstr("view, frame"));
+  }
+}
+
 TEST(Triangulate, CovarianceMatchesMonteCarlo) {
   const MirrorRig rig = StationRig();
   const auto cams = ViewCamerasOf(rig);
