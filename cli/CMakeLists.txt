@@ -1,7 +1,8 @@
 artiface_add_library(NAME cli
-  SRCS cmd_model.cc cmd_demo.cc cmd_synth.cc
+  SRCS cmd_model.cc cmd_demo.cc cmd_synth.cc cmd_session.cc
   PUBLIC_LINK CLI11::CLI11 Artiface::util Artiface::model Artiface::formats Artiface::report
-              Artiface::synth Artiface::capture)
+              Artiface::synth Artiface::capture Artiface::session Artiface::pipeline
+  PRIVATE_LINK nlohmann_json::nlohmann_json)
 add_executable(artiface main.cc)
 target_link_libraries(artiface PRIVATE Artiface::cli)
 artiface_set_warnings(artiface)

@@ -9,6 +9,7 @@ namespace artiface::cli {
 void RegisterModelCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
+void RegisterSessionCommands(CLI::App& app);
 
 /// Exit codes shared by every subcommand.
 enum ExitCode : int {

@@ -10,7 +10,7 @@ PACKAGES=(
   # computer vision and numerics
   libopencv-dev libopencv-contrib-dev libeigen3-dev
   # file formats
-  nlohmann-json3-dev libcli11-dev libsqlite3-dev sqlite3
+  nlohmann-json3-dev libcli11-dev libsqlite3-dev sqlite3 libxxhash-dev
   # video
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg
   # cameras
