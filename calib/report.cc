@@ -118,6 +118,14 @@ cv::Mat ResidualPicture(const CalibrationResult& result, View view, const ViewRe
     pic = cv::Mat(region.height, region.width, CV_8UC3, cv::Scalar(30, 30, 30));
   }
   const ModelFit& fit = result.Used();
+  if (gain <= 0) {  // automatic: the view's RMS drawn about 20 px long, a round factor
+    const double rms = std::max(fit.rms_px[static_cast<int>(view)], 1e-4);
+    gain = 100;
+    for (double g : {100.0, 200.0, 500.0, 1000.0, 2000.0, 5000.0}) {
+      if (g * rms <= 25) gain = g;
+    }
+    if (rms * 100 > 25) gain = std::max(1.0, std::floor(20 / rms));
+  }
   for (const auto& r : fit.residuals) {
     if (r.view != view) continue;
     const cv::Point2d p(r.pixel_px.x() - region.x, r.pixel_px.y() - region.y);
@@ -134,10 +142,9 @@ cv::Mat ResidualPicture(const CalibrationResult& result, View view, const ViewRe
                             Fmt("%.0f", gain) + ", outliers circled red";
   cv::putText(pic, title, cv::Point(8, 20), cv::FONT_HERSHEY_SIMPLEX, 0.45,
               cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  // Scale bar: 0.05 px.
-  cv::line(pic, cv::Point(8, 34), cv::Point(8 + static_cast<int>(gain * 0.05), 34),
-           cv::Scalar(80, 255, 80), 2);
-  cv::putText(pic, "0.05 px", cv::Point(14 + static_cast<int>(gain * 0.05), 38),
+  // Scale bar: 20 px of the picture.
+  cv::line(pic, cv::Point(8, 34), cv::Point(28, 34), cv::Scalar(80, 255, 80), 2);
+  cv::putText(pic, Fmt("%.3g px", 20 / gain), cv::Point(34, 38),
               cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   return pic;
 }

@@ -37,9 +37,10 @@ std::string SummaryText(const CalibrationResult& result);
 
 /// The residual picture of one view: `background` (a frame of the sequence) dimmed, each
 /// inlier's residual drawn as a line magnified `gain` times from its observed position,
-/// outliers circled in red. BGR, the size of the view region.
+/// outliers circled in red. BGR, the size of the view region. gain <= 0: chosen so that the
+/// view's RMS residual is drawn about 20 px long.
 cv::Mat ResidualPicture(const CalibrationResult& result, View view, const ViewRegion& region,
-                        const cv::Mat& background, double gain = 200);
+                        const cv::Mat& background, double gain = 0);
 
 /// Writes report.md, residuals_front.png and residuals_profile.png to `dir` (atomically).
 void WriteCalibrationReport(const std::filesystem::path& dir, const CalibrationResult& result,
