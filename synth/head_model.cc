@@ -46,11 +46,19 @@ double ValueNoise(const Eigen::Vector3d& p) {
   return acc;
 }
 
+Eigen::Vector3d JawRest(const Eigen::Vector3d& p, const JawMotion* jaw) {
+  return jaw == nullptr ? p : Eigen::Vector3d(jaw->rotation.transpose() * (p - jaw->translation));
+}
+
+double JawSdf(const Eigen::Vector3d& p, const JawMotion* jaw) {
+  return EllipsoidSdf(JawRest(p, jaw), {-38, 0, -33}, {44, 52, 30});
+}
+
 }  // namespace
 
-double HeadSdf(const Eigen::Vector3d& p) {
+double HeadSdf(const Eigen::Vector3d& p, const JawMotion* jaw_motion) {
   const double cranium = EllipsoidSdf(p, {-75, 0, 25}, {88, 72, 112});
-  const double jaw = EllipsoidSdf(p, {-38, 0, -33}, {44, 52, 30});
+  const double jaw = JawSdf(p, jaw_motion);
   const double nose = EllipsoidSdf(p, {10, 0, 33}, {15, 11, 24});
   // Neck: a vertical cylinder of radius 48 mm below the jaw.
   const double neck_radial = std::hypot(p.x() + 62, p.y()) - 48;
@@ -61,19 +69,19 @@ double HeadSdf(const Eigen::Vector3d& p) {
   return d;
 }
 
-Eigen::Vector3d HeadNormal(const Eigen::Vector3d& p) {
+Eigen::Vector3d HeadNormal(const Eigen::Vector3d& p, const JawMotion* j) {
   const double h = 0.05;
-  Eigen::Vector3d g(HeadSdf(p + Eigen::Vector3d(h, 0, 0)) - HeadSdf(p - Eigen::Vector3d(h, 0, 0)),
-                    HeadSdf(p + Eigen::Vector3d(0, h, 0)) - HeadSdf(p - Eigen::Vector3d(0, h, 0)),
-                    HeadSdf(p + Eigen::Vector3d(0, 0, h)) - HeadSdf(p - Eigen::Vector3d(0, 0, h)));
+  const Eigen::Vector3d ex(h, 0, 0), ey(0, h, 0), ez(0, 0, h);
+  Eigen::Vector3d g(HeadSdf(p + ex, j) - HeadSdf(p - ex, j), HeadSdf(p + ey, j) - HeadSdf(p - ey, j),
+                    HeadSdf(p + ez, j) - HeadSdf(p - ez, j));
   return g.normalized();
 }
 
 std::optional<double> RayCastHead(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                                  double max_t_mm) {
+                                  double max_t_mm, const JawMotion* jaw) {
   double t = 0;
   for (int it = 0; it < 400 && t <= max_t_mm; ++it) {
-    const double d = HeadSdf(origin + t * dir);
+    const double d = HeadSdf(origin + t * dir, jaw);
     if (d < 0.01) return t;
     t += std::max(0.7 * d, 0.005);
   }
@@ -88,7 +96,13 @@ std::optional<Eigen::Vector3d> SkinPointAtFront(double y_mm, double z_mm) {
   return origin + *t * dir;
 }
 
-double SkinAlbedo(const Eigen::Vector3d& p) {
+double SkinAlbedo(const Eigen::Vector3d& p_now, const JawMotion* jaw) {
+  // Texture coordinates: the rest position for the part the jaw carries.
+  Eigen::Vector3d p = p_now;
+  if (jaw != nullptr) {
+    const double cranium = EllipsoidSdf(p_now, {-75, 0, 25}, {88, 72, 112});
+    if (JawSdf(p_now, jaw) < cranium) p = JawRest(p_now, jaw);
+  }
   const double blotch = ValueNoise(p / 9.0);             // slow, cm-scale
   const double grain = ValueNoise(p / 1.3 + Eigen::Vector3d(31, 17, 5));  // pores
   const double fine = ValueNoise(p / 0.6 + Eigen::Vector3d(3, 71, 13));

@@ -173,6 +173,51 @@ std::optional<Eigen::Vector2d> SceneRenderer::ProjectIdeal(calib::View view,
 void SceneRenderer::RenderStaticHead() {
   const calib::Intrinsics& k = rig_.camera;
   static_head_.create(k.height_px, k.width_px, CV_8UC3);
+  RenderHead(static_head_, nullptr, cv::Rect(0, 0, k.width_px, k.height_px));
+  // The part of each view the jaw can change (a box around the lower face, at rest).
+  for (int v = 0; v < 2; ++v) {
+    const auto view = static_cast<calib::View>(v);
+    double u0 = 1e9, v0 = 1e9, u1 = -1e9, v1 = -1e9;
+    for (int c = 0; c < 8; ++c) {
+      const Eigen::Vector3d corner(c & 1 ? 45 : -100, c & 2 ? 70 : -70, c & 4 ? 5 : -95);
+      const auto px = ProjectIdeal(view, rest_world_from_head_ * corner);
+      if (!px) continue;
+      u0 = std::min(u0, px->x());
+      v0 = std::min(v0, px->y());
+      u1 = std::max(u1, px->x());
+      v1 = std::max(v1, px->y());
+    }
+    const calib::ViewRegion& r = rig_.Region(view);
+    const cv::Rect region(r.x, r.y, r.width, r.height);
+    const cv::Rect box(static_cast<int>(u0) - 8, static_cast<int>(v0) - 8,
+                       static_cast<int>(u1 - u0) + 16, static_cast<int>(v1 - v0) + 16);
+    jaw_rect_[v] = box & region;
+  }
+}
+
+std::shared_ptr<const cv::Mat> SceneRenderer::HeadImage(const ArticulationParams& params) const {
+  if (!options_.moving_jaw) return nullptr;
+  // Buckets of 1.5 degrees of jaw rotation and 1 mm of jaw advance.
+  const auto key = std::make_pair(static_cast<int>(std::lround(params.jaw_rotation_deg / 1.5)),
+                                  static_cast<int>(std::lround(params.jaw_advance_mm)));
+  std::lock_guard lock(cache_mutex_);
+  auto it = jaw_cache_.find(key);
+  if (it != jaw_cache_.end()) return it->second;
+  ArticulationParams q;
+  q.jaw_rotation_deg = 1.5 * key.first;
+  q.jaw_advance_mm = key.second;
+  const Articulation a = Articulate(q, layout_, 4);
+  JawMotion jaw;
+  jaw.rotation = a.head_from_splint.rotation;
+  jaw.translation = a.head_from_splint.translation - jaw.rotation * layout_.incisor_rest_head_mm;
+  auto img = std::make_shared<cv::Mat>(static_head_.clone());
+  for (const cv::Rect& r : jaw_rect_) RenderHead(*img, &jaw, r);
+  jaw_cache_.emplace(key, img);
+  return img;
+}
+
+void SceneRenderer::RenderHead(cv::Mat& image, const JawMotion* jaw, const cv::Rect& rect) const {
+  const calib::Intrinsics& k = rig_.camera;
   const calib::Rigid3 head_from_world = rest_world_from_head_.Inverse();
   const Eigen::Matrix3d world_from_cam = rig_.cam_from_world.rotation.transpose();
   const Eigen::Matrix3d mirror = rig_.mirror_in_world.ReflectionLinear();
@@ -180,10 +225,10 @@ void SceneRenderer::RenderStaticHead() {
   const cv::Vec3d skin(128, 150, 200);  // BGR
   const Eigen::Vector3d bound_centre(-60, 0, -10);
   const double bound_radius = 190;
-  cv::parallel_for_(cv::Range(0, k.height_px), [&](const cv::Range& rows) {
+  cv::parallel_for_(cv::Range(rect.y, rect.y + rect.height), [&](const cv::Range& rows) {
     for (int v = rows.start; v < rows.end; ++v) {
-      cv::Vec3b* out = static_head_.ptr<cv::Vec3b>(v);
-      for (int u = 0; u < k.width_px; ++u) {
+      cv::Vec3b* out = image.ptr<cv::Vec3b>(v);
+      for (int u = rect.x; u < rect.x + rect.width; ++u) {
         const bool profile = rig_.profile.Contains(Eigen::Vector2d(u, v));
         Eigen::Vector3d d_world =
             world_from_cam * Eigen::Vector3d((u - k.cx_px) / k.fx_px, (v - k.cy_px) / k.fy_px, 1);
@@ -204,14 +249,14 @@ void SceneRenderer::RenderStaticHead() {
         if (disc > 0) {
           const double t0 = std::max(0.0, -b - std::sqrt(disc));
           const double t1 = -b + std::sqrt(disc);
-          const auto hit = RayCastHead(o + t0 * d, d, t1 - t0);
+          const auto hit = RayCastHead(o + t0 * d, d, t1 - t0, jaw);
           if (hit) {
             const Eigen::Vector3d p = o + (t0 + *hit) * d;
             if (p.z() > -170) {
-              const Eigen::Vector3d n = HeadNormal(p);
+              const Eigen::Vector3d n = HeadNormal(p, jaw);
               const double lambert = std::max(0.0, n.dot(light_head));
               const double spec = std::pow(std::max(0.0, n.dot((light_head - d).normalized())), 12);
-              const double albedo = SkinAlbedo(p);
+              const double albedo = SkinAlbedo(p, jaw);
               colour = skin * (albedo * (0.28 + 0.72 * lambert)) + cv::Vec3d(1, 1, 1) * (18 * spec);
             }
           }
@@ -323,8 +368,10 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
   const calib::Intrinsics& k = rig_.camera;
   const calib::Rigid3& w_h = truth.world_from_head;
   cv::Mat ideal(k.height_px, k.width_px, CV_8UC3);
+  const std::shared_ptr<const cv::Mat> head_image = HeadImage(articulation.params);
+  const cv::Mat& head = head_image ? *head_image : static_head_;
 
-  // 1. The static head, moved by a per-view affine approximation of the head motion (the
+  // 1. The head (at rest, or with the jaw of this frame's bucket), moved by a per-view affine approximation of the head motion (the
   // skin texture is a backdrop; the measured features below are drawn exactly).
   static const Eigen::Vector3d kAnchors[] = {{10, 0, 30},  {0, 40, 0},   {-20, 60, 40},
                                              {0, 20, -45}, {5, 10, 70},  {-40, 65, -20}};
@@ -347,7 +394,7 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
     m.at<double>(0, 2) += m.at<double>(0, 0) * ox + m.at<double>(0, 1) * oy - ox;
     m.at<double>(1, 2) += m.at<double>(1, 0) * ox + m.at<double>(1, 1) * oy - oy;
     cv::Mat out_roi = ideal(roi);
-    cv::warpAffine(static_head_(roi), out_roi, m, roi.size(), cv::INTER_LINEAR,
+    cv::warpAffine(head(roi), out_roi, m, roi.size(), cv::INTER_LINEAR,
                    cv::BORDER_REPLICATE);
   }
 

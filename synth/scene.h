@@ -8,6 +8,9 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -17,6 +20,7 @@
 
 #include "calib/camera.h"
 #include "synth/articulation.h"
+#include "synth/head_model.h"
 #include "synth/image_effects.h"
 
 namespace artiface::synth {
@@ -48,6 +52,9 @@ struct SceneOptions {
   double head_motion_deg = 0.6;    // amplitude of its rotation per axis
   double head_motion_period_frames = 150;
   int bead_supersample = 4;        // sub-samples per pixel side for beads
+  // The jaw-chin skin follows the jaw (the lower face is re-rendered once per bucket of
+  // 1.5 degrees of jaw rotation and 1 mm of advance, then cached); false: a static head.
+  bool moving_jaw = true;
   std::vector<Occlusion> occlusions;
 };
 
@@ -105,6 +112,8 @@ class SceneRenderer {
 
  private:
   void RenderStaticHead();
+  void RenderHead(cv::Mat& image, const JawMotion* jaw, const cv::Rect& rect) const;
+  std::shared_ptr<const cv::Mat> HeadImage(const ArticulationParams& params) const;
 
   calib::MirrorRig rig_;
   BeadLayout layout_;
@@ -113,6 +122,9 @@ class SceneRenderer {
   DistortionWarp warp_;
   NoiseTable noise_;
   cv::Mat static_head_;  // ideal image of the head at rest, both views
+  std::array<cv::Rect, 2> jaw_rect_;  // per view, the pixels the jaw can change
+  mutable std::mutex cache_mutex_;
+  mutable std::map<std::pair<int, int>, std::shared_ptr<const cv::Mat>> jaw_cache_;
   Eigen::Vector3d light_in_world_;
   std::array<Eigen::Vector3d, 2> camera_centre_;  // real and virtual camera centres (world)
 };

@@ -31,6 +31,12 @@ void BM_RenderFrame1280x720OneCore(benchmark::State& state) {
   const auto session = GenerateSession({"a", "uSu", "i"}, 20, 1);
   const double memcpy_s = MemcpyFrameSeconds();
   cv::Mat img;
+  // Warm the per-jaw-bucket head images (each is ray-cast once, then cached).
+  const auto w0 = std::chrono::steady_clock::now();
+  for (size_t i = 0; i < session.size(); ++i) renderer.Render(static_cast<int64_t>(i), session[i], img);
+  state.counters["warmup_ms_per_frame"] =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - w0).count() /
+      static_cast<double>(session.size());
   size_t f = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) {

@@ -181,3 +181,38 @@ TEST(Scene, UnknownOccludedMarkerIsAnInputError) {
 
 }  // namespace
 }  // namespace artiface::synth
+
+namespace artiface::synth {
+namespace {
+
+TEST(Scene, TheChinMovesWithTheJaw) {
+  SceneOptions o;
+  o.effects.noise_sigma_grey = 0;
+  o.effects.blur_sigma_px = 0;
+  o.effects.lighting_drift_amplitude = 0;
+  SceneOptions fixed = o;
+  fixed.moving_jaw = false;
+  const SceneRenderer moving(DefaultRig(640, 360), DefaultBeadLayout(), o);
+  const SceneRenderer still(DefaultRig(640, 360), DefaultBeadLayout(), fixed);
+  FrameArticulation open;
+  open.params = FindCorpusItem("a").target;
+  FrameArticulation rest;
+  rest.params = NeutralParams();
+  rest.params.jaw_rotation_deg = 0;
+  cv::Mat a, b, c, d;
+  moving.Render(0, open, a);
+  still.Render(0, open, b);
+  moving.Render(0, rest, c);
+  still.Render(0, rest, d);
+  auto changed = [](const cv::Mat& x, const cv::Mat& y) {
+    cv::Mat diff;
+    cv::absdiff(x, y, diff);
+    cv::cvtColor(diff, diff, cv::COLOR_BGR2GRAY);
+    return cv::countNonZero(diff > 20);
+  };
+  EXPECT_GT(changed(a, b), 1000);  // an open jaw moves the chin's skin and texture
+  EXPECT_EQ(changed(c, d), 0);     // at rest both heads are the same
+}
+
+}  // namespace
+}  // namespace artiface::synth
