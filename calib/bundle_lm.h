@@ -8,13 +8,13 @@
 
 #include <array>
 #include <cmath>
+#include <unsupported/Eigen/AutoDiff>
 #include <vector>
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <Eigen/SVD>
-#include <unsupported/Eigen/AutoDiff>
 
 #include "calib/camera.h"
 #include "calib/view_camera.h"

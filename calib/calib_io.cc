@@ -16,10 +16,11 @@ json CameraToJson(const ViewCamera& c) {
   for (int r = 0; r < 3; ++r) {
     for (int col = 0; col < 4; ++col) m.push_back(c.cam_from_world(r, col));
   }
-  return {{"fx_px", k.fx_px},     {"fy_px", k.fy_px},   {"cx_px", k.cx_px},
-          {"cy_px", k.cy_px},     {"skew_px", c.skew_px},
-          {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}},
-          {"width_px", k.width_px}, {"height_px", k.height_px}, {"cam_from_world", m}};
+  return {{"fx_px", k.fx_px},       {"fy_px", k.fy_px},
+          {"cx_px", k.cx_px},       {"cy_px", k.cy_px},
+          {"skew_px", c.skew_px},   {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}},
+          {"width_px", k.width_px}, {"height_px", k.height_px},
+          {"cam_from_world", m}};
 }
 
 ViewCamera CameraFromJson(const internal::Fields& f, const json& j, const std::string& path) {
@@ -45,8 +46,8 @@ ViewCamera CameraFromJson(const internal::Fields& f, const json& j, const std::s
   }
   const double det = c.cam_from_world.leftCols<3>().determinant();
   if (std::abs(std::abs(det) - 1) > 1e-6) {
-    f.Fail(path + ".cam_from_world", "its 3x3 part is not orthogonal (determinant " +
-                                         std::to_string(det) + ")");
+    f.Fail(path + ".cam_from_world",
+           "its 3x3 part is not orthogonal (determinant " + std::to_string(det) + ")");
   }
   return c;
 }
@@ -89,7 +90,8 @@ std::string CalibrationToJson(const CalibrationResult& r) {
   j["rms_px"] = {{"front", r.Used().rms_px[0]}, {"profile", r.Used().rms_px[1]}};
   j["mirror"] = FitToJson(r.mirror);
   j["mirror"]["plane_in_camera"] = {
-      {"normal", {r.mirror_in_cam.normal.x(), r.mirror_in_cam.normal.y(), r.mirror_in_cam.normal.z()}},
+      {"normal",
+       {r.mirror_in_cam.normal.x(), r.mirror_in_cam.normal.y(), r.mirror_in_cam.normal.z()}},
       {"offset_mm", r.mirror_in_cam.offset_mm}};
   j["mirror"]["angle_to_optical_axis_deg"] = r.mirror_to_axis_deg;
   j["mirror"]["normal_sigma_deg"] = r.mirror_normal_sigma_deg;

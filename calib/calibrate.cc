@@ -25,8 +25,8 @@ std::string FrameView(int frame_index, View view) {
 
 Eigen::Matrix3d OrthonormalBasisCompletion(const Eigen::Vector3d& n, Eigen::Vector3d& e1,
                                            Eigen::Vector3d& e2) {
-  const Eigen::Vector3d a = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX()
-                                                   : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d a =
+      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   e1 = n.cross(a).normalized();
   e2 = n.cross(e1);
   Eigen::Matrix3d m;
@@ -55,8 +55,7 @@ struct MirrorBa {
       const T s = T(2.0) * (n(0) * p(0) + n(1) * p(1) + n(2) * p(2) - g[11]);
       for (int i = 0; i < 3; ++i) p(i) = p(i) - s * n(i);
     }
-    const T k[kNumIntrinsicParams] = {g[0], g[1], T(0.0), g[2], g[3],
-                                      g[4], g[5], g[6],   g[7], g[8]};
+    const T k[kNumIntrinsicParams] = {g[0], g[1], T(0.0), g[2], g[3], g[4], g[5], g[6], g[7], g[8]};
     const Eigen::Matrix<T, 2, 1> uv = ProjectWithParams<T>(k, p(0), p(1), p(2));
     r[0] = uv(0) - T(o.pixel.x());
     r[1] = uv(1) - T(o.pixel.y());
@@ -125,8 +124,8 @@ struct FrameData {
 /// Pose of the object in a (possibly mirrored) camera with intrinsics k from PnP.
 /// For a mirrored view the image is flipped (u -> 2 cx - u) so that PnP sees a proper
 /// camera; the returned pose then has an improper linear part.
-bool PnP(const FrameData& f, View view, const ViewCamera& cam, bool mirrored,
-         Eigen::Matrix3d& a, Eigen::Vector3d& t) {
+bool PnP(const FrameData& f, View view, const ViewCamera& cam, bool mirrored, Eigen::Matrix3d& a,
+         Eigen::Vector3d& t) {
   const int v = static_cast<int>(view);
   const size_t n = f.points[v].size();
   if (n < 6) return false;
@@ -190,8 +189,8 @@ internal::LmSummary SolveWithOutliers(Model& model, std::vector<BaObservation>& 
     }
     std::array<double, 2> threshold{};
     for (int v = 0; v < 2; ++v) {
-      threshold[v] = std::max(options.outlier_sigmas * RobustSigma(norms[v]),
-                              options.outlier_min_px);
+      threshold[v] =
+          std::max(options.outlier_sigmas * RobustSigma(norms[v]), options.outlier_min_px);
     }
     bool changed = false;
     for (size_t i = 0; i < obs.size(); ++i) {
@@ -298,7 +297,8 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
   //    non-coplanar.
   int ref = -1, ref_score = -1;
   for (size_t i = 0; i < data.size(); ++i) {
-    const int score = static_cast<int>(std::min(data[i].points[0].size(), data[i].points[1].size()));
+    const int score =
+        static_cast<int>(std::min(data[i].points[0].size(), data[i].points[1].size()));
     if (score < 6) continue;
     if (NonPlanarity(data[i].points[0]) < 1e-3 || NonPlanarity(data[i].points[1]) < 1e-3) continue;
     if (score > ref_score) {
@@ -332,12 +332,11 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
                            std::abs(std::log(ki.fx_px / ki.fy_px)) < 0.3 &&
                            std::abs(dlt_cam[v].skew_px) < 0.05 * ki.fx_px &&
                            ki.cx_px > -0.5 * sensor.width_px && ki.cx_px < 1.5 * sensor.width_px &&
-                           ki.cy_px > -0.5 * sensor.height_px &&
-                           ki.cy_px < 1.5 * sensor.height_px;
+                           ki.cy_px > -0.5 * sensor.height_px && ki.cy_px < 1.5 * sensor.height_px;
     if (!plausible) {
       char buf[200];
-      std::snprintf(buf, sizeof buf, "fx %.1f, fy %.1f, skew %.1f, cx %.1f, cy %.1f px",
-                    ki.fx_px, ki.fy_px, dlt_cam[v].skew_px, ki.cx_px, ki.cy_px);
+      std::snprintf(buf, sizeof buf, "fx %.1f, fy %.1f, skew %.1f, cx %.1f, cy %.1f px", ki.fx_px,
+                    ki.fy_px, dlt_cam[v].skew_px, ki.cx_px, ki.cy_px);
       throw InputError(FrameView(rf.frame_index, view) +
                        ": degenerate pose: the DLT gives implausible intrinsics (" + buf +
                        "); the object is too small, too far or too oblique in this frame: "
@@ -487,10 +486,11 @@ CalibrationResult Calibrate(const CalibObject& object, const Intrinsics& sensor,
     const double sb = std::sqrt(std::max(0.0, var * cov.inverse_normal(10, 10)));
     result.mirror_normal_sigma_deg = std::hypot(sa, sb) * 180 / std::numbers::pi;
     if (!std::isfinite(result.mirror_normal_sigma_deg) || result.mirror_normal_sigma_deg > 1.0) {
-      throw InputError("degenerate pose: the calibration frames do not determine the mirror "
-                       "plane (normal uncertainty " +
-                       std::to_string(result.mirror_normal_sigma_deg) +
-                       " deg); show the object in more positions and orientations");
+      throw InputError(
+          "degenerate pose: the calibration frames do not determine the mirror "
+          "plane (normal uncertainty " +
+          std::to_string(result.mirror_normal_sigma_deg) +
+          " deg); show the object in more positions and orientations");
     }
   }
   // 7. Two independent cameras.

@@ -73,8 +73,8 @@ struct ModelFit {
   double sigma_px = 0;
   int iterations = 0;
   bool converged = false;
-  std::vector<int> frame_indices;        // the frames used, in order
-  std::vector<Rigid3> cam_from_object;   // the object's pose in each used frame
+  std::vector<int> frame_indices;       // the frames used, in order
+  std::vector<Rigid3> cam_from_object;  // the object's pose in each used frame
   std::vector<ObservationResidual> residuals;
 };
 

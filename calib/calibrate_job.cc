@@ -94,8 +94,10 @@ CalibrateJobResult RunCalibrateJob(const CalibrateJob& job, std::ostream& log) {
   log << SummaryText(out.calibration);
   if (out.baseline.ran) {
     char line[160];
-    std::snprintf(line, sizeof line, "OpenCV calibrateCamera per view (baseline): RMS front %.4f px, profile %.4f px\n",
-                  out.baseline.rms_px[0], out.baseline.rms_px[1]);
+    std::snprintf(
+        line, sizeof line,
+        "OpenCV calibrateCamera per view (baseline): RMS front %.4f px, profile %.4f px\n",
+        out.baseline.rms_px[0], out.baseline.rms_px[1]);
     log << line;
   }
   std::filesystem::path report = job.report;

@@ -42,7 +42,8 @@ double Bilinear(const cv::Mat& g, double x, double y) {
   const double fx = x - x0, fy = y - y0;
   const uint8_t* r0 = g.ptr<uint8_t>(y0);
   const uint8_t* r1 = g.ptr<uint8_t>(y0 + 1);
-  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) + fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
+  return (1 - fy) * ((1 - fx) * r0[x0] + fx * r0[x0 + 1]) +
+         fy * ((1 - fx) * r1[x0] + fx * r1[x0 + 1]);
 }
 
 /// An edge of a marker as a curve: a + t d + s(t) n with s(t) = c0 + c1 t + c2 t^2 (the
@@ -81,7 +82,8 @@ struct RegionMap {
   }
   Eigen::Vector2d Unstraighten(const Eigen::Vector2d& p) const {
     if (!lens) return p;
-    const Eigen::Vector2d n((p.x() - lens->cx_px) / lens->fx_px, (p.y() - lens->cy_px) / lens->fy_px);
+    const Eigen::Vector2d n((p.x() - lens->cx_px) / lens->fx_px,
+                            (p.y() - lens->cy_px) / lens->fy_px);
     return FromSensor(DistortAndMap(*lens, n));
   }
 };
@@ -102,7 +104,7 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners,
       const Eigen::Vector2d d = (b - a) / len;
       Eigen::Vector2d nrm(-d.y(), d.x());
       if (nrm.dot(0.5 * (a + b) - centre) < 0) nrm = -nrm;  // outwards
-      std::vector<Eigen::Vector2d> ts;  // (t, s) samples
+      std::vector<Eigen::Vector2d> ts;                      // (t, s) samples
       // Sample across the edge no farther than the black border's width (a sixth of the
       // marker's extent across this edge), else an inner white bit spoils the black level.
       const Eigen::Vector2d opposite = 0.5 * (c[(e + 2) % 4] + c[(e + 3) % 4]);
@@ -214,7 +216,8 @@ FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
       if (it == by_id.end()) continue;  // a marker of the dictionary not on this object
       double shortest = 1e300, longest = 0;
       for (int c = 0; c < 4; ++c) {
-        const double len = cv::norm(corners[i][static_cast<size_t>(c)] - corners[i][static_cast<size_t>((c + 1) % 4)]);
+        const double len = cv::norm(corners[i][static_cast<size_t>(c)] -
+                                    corners[i][static_cast<size_t>((c + 1) % 4)]);
         shortest = std::min(shortest, len);
         longest = std::max(longest, len);
       }
@@ -222,7 +225,8 @@ FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
       // located; drop it rather than bias the fit.
       if (shortest < 0.6 * longest || shortest < 16) {
         for (int c = 0; c < 4; ++c) {
-          out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
+          out.rejected.push_back({frame_index, v,
+                                  it->second->corner_point_ids[static_cast<size_t>(c)],
                                   "marker " + std::to_string(ids[i]) + ": seen too obliquely"});
         }
         continue;
@@ -233,7 +237,8 @@ FrameDetection DetectArucoFrame(const cv::Mat& image, const MirrorRig& rig,
       map.lens = lens;
       if (!RefineMarkerCorners(roi, corners[i], map)) {
         for (int c = 0; c < 4; ++c) {
-          out.rejected.push_back({frame_index, v, it->second->corner_point_ids[static_cast<size_t>(c)],
+          out.rejected.push_back({frame_index, v,
+                                  it->second->corner_point_ids[static_cast<size_t>(c)],
                                   "marker " + std::to_string(ids[i]) +
                                       ": its edges are too short or unclear to refine"});
         }
@@ -289,7 +294,8 @@ std::optional<Eigen::Vector2d> DotCentroid(const cv::Mat& grey, const Eigen::Vec
     if (why) *why = w;
     return std::nullopt;
   };
-  const int cx = static_cast<int>(std::lround(guess.x())), cy = static_cast<int>(std::lround(guess.y()));
+  const int cx = static_cast<int>(std::lround(guess.x())),
+            cy = static_cast<int>(std::lround(guess.y()));
   const int x0 = cx - radius_px, y0 = cy - radius_px, size = 2 * radius_px + 1;
   if (x0 < region.x || y0 < region.y || x0 + size > region.x + region.width ||
       y0 + size > region.y + region.height) {
@@ -372,7 +378,8 @@ FrameDetection DetectDotsFrame(
   for (View v : {View::kFront, View::kProfile}) {
     const int vi = static_cast<int>(v);
     const ViewRegion& region = rig.Region(v);
-    const std::string what = std::string(ViewName(v)) + " view, frame " + std::to_string(frame_index);
+    const std::string what =
+        std::string(ViewName(v)) + " view, frame " + std::to_string(frame_index);
     // 1. Seeds, snapped to their dots.
     std::vector<Eigen::Vector3d> pts;
     std::vector<Eigen::Vector2d> px;

@@ -70,12 +70,11 @@ struct DotOptions {
 /// Detects the dots of a plain-dot object in both views of one frame. `seeds` are this
 /// frame's seeds; a view with fewer than 6 seeds uses `previous` (the last frame's DLT) if
 /// given. A view that has neither gives no points (and a RejectedPoint explaining why).
-FrameDetection DetectDotsFrame(const cv::Mat& image, const MirrorRig& rig,
-                               const CalibObject& object, int frame_index,
-                               const std::vector<Seed>& seeds,
-                               const std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2>&
-                                   previous = {},
-                               const DotOptions& options = {});
+FrameDetection DetectDotsFrame(
+    const cv::Mat& image, const MirrorRig& rig, const CalibObject& object, int frame_index,
+    const std::vector<Seed>& seeds,
+    const std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2>& previous = {},
+    const DotOptions& options = {});
 
 /// The detections of a whole calibration sequence, frame by frame (dots frames without
 /// seeds are predicted from the previous frame's DLT).

@@ -38,7 +38,7 @@ DltEstimate SolveDlt(const std::vector<Eigen::Vector3d>& points_mm,
 /// chosen so that `points_in_front` (the calibration points) have positive depth; A then
 /// has determinant +1 for a direct view and -1 for a mirrored one.
 ViewCamera DecomposeProjection(const Eigen::Matrix<double, 3, 4>& projection,
-                               const std::vector<Eigen::Vector3d>& points_in_front,
-                               int width_px, int height_px);
+                               const std::vector<Eigen::Vector3d>& points_in_front, int width_px,
+                               int height_px);
 
 }  // namespace artiface::calib

@@ -13,7 +13,8 @@ nlohmann::json ParseJson(const std::string& text, const std::filesystem::path& f
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     const size_t byte = std::min<size_t>(e.byte > 0 ? e.byte - 1 : 0, text.size());
-    const size_t line = 1 + static_cast<size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
+    const size_t line =
+        1 + static_cast<size_t>(std::count(text.begin(), text.begin() + byte, '\n'));
     const size_t last_nl = text.rfind('\n', byte == 0 ? 0 : byte - 1);
     const size_t column = last_nl == std::string::npos ? byte + 1 : byte - last_nl;
     throw InputError(file.string() + ":" + std::to_string(line) + ":" + std::to_string(column) +

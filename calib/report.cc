@@ -4,8 +4,8 @@
 #include <cstdio>
 #include <map>
 #include <set>
-#include <tuple>
 #include <sstream>
+#include <tuple>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -48,7 +48,8 @@ PeerBaseline RunOpenCvBaseline(const CalibObject& object,
       for (const auto& pt : f.views[v]) {
         if (outliers.count({f.frame_index, v, pt.point_id})) continue;
         const Eigen::Vector3d& x = object.Point(pt.point_id);
-        o.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()), static_cast<float>(x.z()));
+        o.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()),
+                       static_cast<float>(x.z()));
         const double u = mirrored ? 2 * cx - pt.pixel_px.x() : pt.pixel_px.x();
         p.emplace_back(static_cast<float>(u), static_cast<float>(pt.pixel_px.y()));
       }
@@ -144,8 +145,8 @@ cv::Mat ResidualPicture(const CalibrationResult& result, View view, const ViewRe
               cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   // Scale bar: 20 px of the picture.
   cv::line(pic, cv::Point(8, 34), cv::Point(28, 34), cv::Scalar(80, 255, 80), 2);
-  cv::putText(pic, Fmt("%.3g px", 20 / gain), cv::Point(34, 38),
-              cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(pic, Fmt("%.3g px", 20 / gain), cv::Point(34, 38), cv::FONT_HERSHEY_SIMPLEX, 0.4,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
   return pic;
 }
 
@@ -201,7 +202,8 @@ void WriteCalibrationReport(const std::filesystem::path& dir, const CalibrationR
   for (const auto& x : rejected) ++reasons[std::string(ViewName(x.view)) + " view: " + x.reason];
   if (reasons.empty()) md << "None.\n";
   for (const auto& [why, n] : reasons) md << "- " << n << " x " << why << "\n";
-  md << "\n## Per-point residuals (used model)\n\n| frame | view | point | dx px | dy px | outlier |\n"
+  md << "\n## Per-point residuals (used model)\n\n| frame | view | point | dx px | dy px | outlier "
+        "|\n"
         "|---|---|---|---|---|---|\n";
   for (const auto& x : r.Used().residuals) {
     md << "| " << x.frame_index << " | " << ViewName(x.view) << " | " << x.point_id << " | "

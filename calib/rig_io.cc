@@ -70,16 +70,14 @@ RigFile ParseRig(const std::string& text, const std::filesystem::path& source) {
   out.rig.profile = ReadRegion(f, views, "profile", k);
   const ViewRegion& a = out.rig.front;
   const ViewRegion& b = out.rig.profile;
-  if (a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height &&
-      b.y < a.y + a.height) {
+  if (a.x < b.x + b.width && b.x < a.x + a.width && a.y < b.y + b.height && b.y < a.y + a.height) {
     f.Fail("views", "the front and profile regions overlap");
   }
 
   if (j.contains("nominal")) {
     const json& n = f.Object(j, "nominal", "nominal");
     const json& pose = f.Object(n, "cam_from_world", "nominal.cam_from_world");
-    const std::vector<double> r =
-        f.Numbers(pose, "rotation", "nominal.cam_from_world.rotation", 9);
+    const std::vector<double> r = f.Numbers(pose, "rotation", "nominal.cam_from_world.rotation", 9);
     const std::vector<double> t =
         f.Numbers(pose, "translation_mm", "nominal.cam_from_world.translation_mm", 3);
     Eigen::Matrix3d rot;
@@ -111,8 +109,12 @@ std::string RigToJson(const RigFile& rig) {
   j["format"] = "artiface-rig";
   j["version"] = 1;
   if (!rig.name.empty()) j["name"] = rig.name;
-  j["camera"] = {{"width_px", k.width_px}, {"height_px", k.height_px}, {"fx_px", k.fx_px},
-                 {"fy_px", k.fy_px},       {"cx_px", k.cx_px},         {"cy_px", k.cy_px},
+  j["camera"] = {{"width_px", k.width_px},
+                 {"height_px", k.height_px},
+                 {"fx_px", k.fx_px},
+                 {"fy_px", k.fy_px},
+                 {"cx_px", k.cx_px},
+                 {"cy_px", k.cy_px},
                  {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
   j["views"] = {{"front", RegionToJson(r.front)}, {"profile", RegionToJson(r.profile)}};
   const Eigen::Matrix3d& R = r.cam_from_world.rotation;

@@ -78,8 +78,9 @@ void RegisterCalibCommands(CLI::App& app) {
       "3D points (mm, camera frame) from their front and profile images with a calibration "
       "file; prints id,x_mm,y_mm,z_mm,residual_px,uncertainty_mm,status as CSV.");
   tri->add_option("--calib", *calib_path, "calibration file")->required();
-  auto* pts_opt = tri->add_option(
-      "--points", *points, "CSV file: id,front_x,front_y,profile_x,profile_y per line ('#' comments)");
+  auto* pts_opt =
+      tri->add_option("--points", *points,
+                      "CSV file: id,front_x,front_y,profile_x,profile_y per line ('#' comments)");
   auto* f_opt = tri->add_option("--front", *front, "one point's front image: x,y");
   auto* p_opt = tri->add_option("--profile", *profile, "one point's profile image: x,y");
   f_opt->needs(p_opt);
@@ -94,9 +95,9 @@ void RegisterCalibCommands(CLI::App& app) {
     const double s = *sigma > 0 ? *sigma : c.sigma_px;
     std::string csv = "id,x_mm,y_mm,z_mm,residual_px,uncertainty_mm,status\n";
     if (!front->empty()) {
-      csv += FormatTriangulation(
-          "point", calib::TriangulatePoint(c.cameras, ParsePixel(*front, "--front"),
-                                           ParsePixel(*profile, "--profile"), s));
+      csv += FormatTriangulation("point",
+                                 calib::TriangulatePoint(c.cameras, ParsePixel(*front, "--front"),
+                                                         ParsePixel(*profile, "--profile"), s));
     } else if (!points->empty()) {
       std::istringstream in(ReadFile(*points));
       std::string line;

@@ -2,11 +2,10 @@
 // point, each with a baseline measured in the same run (OpenCV's calibrateCamera per view
 // on the same observations; cv::undistortPoints + cv::triangulatePoints for one point).
 // Counters: baseline_us (the baseline's time per call) and ratio (ours / baseline).
-#include <benchmark/benchmark.h>
-
 #include <chrono>
 #include <random>
 
+#include <benchmark/benchmark.h>
 #include <opencv2/calib3d.hpp>
 
 #include "calib/calibrate.h"
@@ -60,7 +59,9 @@ void BM_Calibrate50Frames(benchmark::State& state) {
     benchmark::DoNotOptimize(r.mirror.sigma_px);
   }
   const double baseline_us = MicrosecondsPerCall(
-      [&] { benchmark::DoNotOptimize(RunOpenCvBaseline(d.scene.object, d.frames, r, Intrinsics{})); },
+      [&] {
+        benchmark::DoNotOptimize(RunOpenCvBaseline(d.scene.object, d.frames, r, Intrinsics{}));
+      },
       2);
   int points = 0;
   for (const auto& f : d.frames) points += static_cast<int>(f.views[0].size() + f.views[1].size());
@@ -109,8 +110,9 @@ void BM_TriangulatePoint(benchmark::State& state) {
   state.counters["baseline_us"] = baseline_us;
   state.counters["ours_us"] = ours_us;
   state.counters["ratio"] = ours_us / baseline_us;
-  state.SetLabel("ours: linear + Gauss-Newton + covariance; baseline: cv::undistortPoints x2 + "
-                 "cv::triangulatePoints (linear only)");
+  state.SetLabel(
+      "ours: linear + Gauss-Newton + covariance; baseline: cv::undistortPoints x2 + "
+      "cv::triangulatePoints (linear only)");
 }
 BENCHMARK(BM_TriangulatePoint)->Unit(benchmark::kMicrosecond);
 

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <numbers>
 #include <map>
+#include <numbers>
 #include <random>
 #include <sstream>
 
@@ -87,7 +87,8 @@ calib::CalibObject BuildObject(const CalibrationSceneOptions& o) {
       for (int j = 0; j < n; ++j) {
         for (int i = 0; i < n; ++i) {
           const double a = o.box_side_mm * (i + 0.5) / n, b = o.box_side_mm * (j + 0.5) / n;
-          obj.points_mm[100 * fi + j * n + i] = faces[fi].origin + a * faces[fi].u + b * faces[fi].v;
+          obj.points_mm[100 * fi + j * n + i] =
+              faces[fi].origin + a * faces[fi].u + b * faces[fi].v;
         }
       }
     }
@@ -122,8 +123,9 @@ Rigid3 PoseOfFrame(int k, int count, double side, uint64_t seed) {
 /// The normal (object frame) of the marked face a point id belongs to.
 Eigen::Vector3d NormalOfPoint(const CalibrationSceneOptions& o, int id) {
   const auto faces = MarkedFaces(o.box_side_mm);
-  const int face = o.kind == DetectionKind::kAruco ? id / 4 / (o.markers_per_edge * o.markers_per_edge)
-                                                  : id / 100;
+  const int face = o.kind == DetectionKind::kAruco
+                       ? id / 4 / (o.markers_per_edge * o.markers_per_edge)
+                       : id / 100;
   return faces[std::clamp(face, 0, 2)].normal;
 }
 
@@ -155,7 +157,8 @@ class Texture {
     if (o_.kind == DetectionKind::kDots) {
       const int n = o_.dots_per_edge;
       const double pitch = o_.box_side_mm / n;
-      const double ca = (std::floor(a / pitch) + 0.5) * pitch, cb = (std::floor(b / pitch) + 0.5) * pitch;
+      const double ca = (std::floor(a / pitch) + 0.5) * pitch,
+                   cb = (std::floor(b / pitch) + 0.5) * pitch;
       const double r = 0.5 * o_.dot_diameter_mm;
       return (a - ca) * (a - ca) + (b - cb) * (b - cb) <= r * r ? kBlack : kWhite;
     }
@@ -232,8 +235,9 @@ CalibrationScene MakeCalibrationScene(const CalibrationSceneOptions& options,
                                       const MirrorRig& rig) {
   if (options.num_frames < 1) throw InputError("calibration scene: num_frames must be >= 1");
   if (options.markers_per_edge < 1 || options.markers_per_edge > 2) {
-    throw InputError("calibration scene: markers_per_edge must be 1 or 2 (12 markers of "
-                     "DICT_4X4_50 at most)");
+    throw InputError(
+        "calibration scene: markers_per_edge must be 1 or 2 (12 markers of "
+        "DICT_4X4_50 at most)");
   }
   if (options.dots_per_edge < 2) throw InputError("calibration scene: dots_per_edge must be >= 2");
   CalibrationScene scene;
@@ -284,8 +288,7 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
   for (View v : {View::kFront, View::kProfile}) {
     const calib::ViewRegion& region = rig.Region(v);
     // Bounding box of the box's projection (its 8 corners, then a margin).
-    int x0 = region.x + region.width, y0 = region.y + region.height, x1 = region.x,
-        y1 = region.y;
+    int x0 = region.x + region.width, y0 = region.y + region.height, x1 = region.x, y1 = region.y;
     bool all = true;
     for (int c = 0; c < 8; ++c) {
       const Eigen::Vector3d corner(c & 1 ? s : 0, c & 2 ? s : 0, c & 4 ? s : 0);
@@ -315,8 +318,8 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
     std::vector<Eigen::Vector2d> grid(static_cast<size_t>(gw) * gh);
     for (int gy = 0; gy < gh; ++gy) {
       for (int gx = 0; gx < gw; ++gx) {
-        grid[static_cast<size_t>(gy) * gw + gx] = calib::UndistortToNormalised(
-            k, Eigen::Vector2d(x0 + gx - 0.5, y0 + gy - 0.5));
+        grid[static_cast<size_t>(gy) * gw + gx] =
+            calib::UndistortToNormalised(k, Eigen::Vector2d(x0 + gx - 0.5, y0 + gy - 0.5));
       }
     }
     Eigen::Vector3d origin_w = cam_centre;
@@ -332,8 +335,7 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
       Eigen::Vector3d hit;
       int axis = 0;
       bool high = false;
-      return HitBox(origin_o, d, s, hit, axis, high) ? texture.Value(hit, axis, high)
-                                                      : kBackground;
+      return HitBox(origin_o, d, s, hit, axis, high) ? texture.Value(hit, axis, high) : kBackground;
     };
     // The surface at every pixel corner: a pixel whose four corners agree lies inside one
     // uniform patch (every feature spans several pixels); the others straddle an edge and
@@ -347,8 +349,8 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
       double* row = image.ptr<double>(y);
       for (int x = x0; x <= x1; ++x) {
         const size_t g = static_cast<size_t>(y - y0) * gw + (x - x0);
-        const double c00 = corner_value[g], c10 = corner_value[g + 1],
-                     c01 = corner_value[g + gw], c11 = corner_value[g + gw + 1];
+        const double c00 = corner_value[g], c10 = corner_value[g + 1], c01 = corner_value[g + gw],
+                     c11 = corner_value[g + gw + 1];
         if (c00 == c10 && c00 == c01 && c00 == c11) {
           row[x] = c00;
           continue;
@@ -361,8 +363,8 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
         for (int q = 0; q < samples; ++q) {
           const double fx = (q + 0.5) / samples;
           const double fy = ((q * (2 * ss + 1)) % samples + 0.5) / samples;
-          const Eigen::Vector2d n = (1 - fy) * ((1 - fx) * n00 + fx * n10) +
-                                    fy * ((1 - fx) * n01 + fx * n11);
+          const Eigen::Vector2d n =
+              (1 - fy) * ((1 - fx) * n00 + fx * n10) + fy * ((1 - fx) * n01 + fx * n11);
           sum += shade(n);
         }
         row[x] = sum / samples;
@@ -400,8 +402,8 @@ std::vector<calib::Seed> SimulatedSeeds(const CalibrationScene& scene,
       }
       for (size_t i = 0; i < n; ++i) {
         const auto& o = obs[order[i]];
-        out.push_back({f.frame_index, v, o.point_id,
-                       o.pixel_px + Eigen::Vector2d(err(rng), err(rng))});
+        out.push_back(
+            {f.frame_index, v, o.point_id, o.pixel_px + Eigen::Vector2d(err(rng), err(rng))});
       }
     }
   }
@@ -434,8 +436,11 @@ void WriteCalibrationSequence(const std::filesystem::path& dir, const Calibratio
 
   nlohmann::json truth;
   const calib::Intrinsics& k = scene.rig.camera;
-  truth["camera"] = {{"fx_px", k.fx_px}, {"fy_px", k.fy_px}, {"cx_px", k.cx_px},
-                     {"cy_px", k.cy_px}, {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
+  truth["camera"] = {{"fx_px", k.fx_px},
+                     {"fy_px", k.fy_px},
+                     {"cx_px", k.cx_px},
+                     {"cy_px", k.cy_px},
+                     {"distortion", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
   truth["mirror_in_world"] = {
       {"normal",
        {scene.rig.mirror_in_world.normal.x(), scene.rig.mirror_in_world.normal.y(),

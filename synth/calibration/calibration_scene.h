@@ -1,10 +1,10 @@
 // The synthetic calibration sequence: a known non-planar calibration object (three faces of
 // a box) moved through the face volume and seen in both views of the mirror-stereo station,
 // rendered at the sensor's resolution by exact ray casting (lens distortion and the mirror
-// included, edge pixels integrated with 64 samples), with Gaussian sensor noise. Two kinds of object: coded
-// (ArUco markers of OpenCV's dictionary on the three faces) and plain dots. The ground truth
-// (the rig, the object, its pose per frame and the exact 2D projection of every visible
-// point) is written beside the images.
+// included, edge pixels integrated with 64 samples), with Gaussian sensor noise. Two kinds of
+// object: coded (ArUco markers of OpenCV's dictionary on the three faces) and plain dots. The
+// ground truth (the rig, the object, its pose per frame and the exact 2D projection of every
+// visible point) is written beside the images.
 #pragma once
 
 #include <cstdint>

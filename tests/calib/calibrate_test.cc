@@ -2,11 +2,11 @@
 // recover the station, reach the noise floor and triangulate within the accuracy target.
 #include "calib/calibrate.h"
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <numbers>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "calib/dlt.h"
 #include "calib/triangulate.h"
@@ -123,8 +123,8 @@ SequenceFit FitSequence(double sigma_px, int frames, unsigned seed) {
   SequenceFit s;
   s.rig = StationRig();
   const CalibObject obj = TwoFaceObject();
-  const auto obs = ObserveSequence(s.rig, obj, frames, sigma_px, seed, &s.noise_front,
-                                   &s.noise_profile);
+  const auto obs =
+      ObserveSequence(s.rig, obj, frames, sigma_px, seed, &s.noise_front, &s.noise_profile);
   Intrinsics guess;  // 1280x720, fx 1000: far from the truth, only the size matters
   s.result = Calibrate(obj, guess, obs);
   return s;
@@ -148,8 +148,8 @@ TEST(Calibrate, MirrorModelRecoversStationAndReachesNoiseFloor) {
   // Per view: RMS within 10 % of the floor the noise alone gives.
   const std::array<double, 2> noise_rms{Rms(s.noise_front), Rms(s.noise_profile)};
   for (int v = 0; v < 2; ++v) {
-    const double floor = noise_rms[v] * std::sqrt(1 - r.mirror.dof_used[v] /
-                                                          (2.0 * r.mirror.num_points[v]));
+    const double floor =
+        noise_rms[v] * std::sqrt(1 - r.mirror.dof_used[v] / (2.0 * r.mirror.num_points[v]));
     EXPECT_NEAR(r.mirror.rms_px[v] / floor, 1.0, 0.10) << "view " << v;
   }
   // No outliers in Gaussian data (5 sigma).
@@ -162,8 +162,8 @@ TEST(Calibrate, MirrorModelRecoversStationAndReachesNoiseFloor) {
   std::printf(
       "3D RMS error (aligned / raw camera frame): mirror %.4f / %.4f mm, two-dlt %.4f / %.4f "
       "mm; mirror angle error %.5f deg\n",
-      err_mirror.aligned_rms_mm, err_mirror.raw_rms_mm, err_dlt.aligned_rms_mm,
-      err_dlt.raw_rms_mm, angle);
+      err_mirror.aligned_rms_mm, err_mirror.raw_rms_mm, err_dlt.aligned_rms_mm, err_dlt.raw_rms_mm,
+      angle);
   EXPECT_LT(err_mirror.aligned_rms_mm, 0.05);
   // The raw error is dominated by the principal point's uncertainty (a rotation of the
   // whole reconstruction about the camera); it shrinks with more frames.
@@ -241,8 +241,8 @@ TEST(Calibrate, DegeneratePoseIsAClearError) {
   const MirrorRig rig = StationRig();
   CalibObject tiny = TwoFaceObject();
   for (auto& [id, p] : tiny.points_mm) p *= 1.0 / 40;
-  std::vector<FrameObservations> obs = ObserveSequence(rig, TwoFaceObject(), 4, 0.0, 1, nullptr,
-                                                       nullptr);
+  std::vector<FrameObservations> obs =
+      ObserveSequence(rig, TwoFaceObject(), 4, 0.0, 1, nullptr, nullptr);
   // Re-observe the tiny object at the same poses, with 0.3 px of noise.
   std::mt19937 rng(2);
   std::normal_distribution<double> g(0, 0.3);
@@ -278,8 +278,8 @@ TEST(Triangulate, CovarianceMatchesMonteCarlo) {
   double se = 0, sr = 0;
   const int trials = 400;
   for (int i = 0; i < trials; ++i) {
-    const Triangulation t = TriangulatePoint(
-        cams, f + Eigen::Vector2d(g(rng), g(rng)), s + Eigen::Vector2d(g(rng), g(rng)), sigma);
+    const Triangulation t = TriangulatePoint(cams, f + Eigen::Vector2d(g(rng), g(rng)),
+                                             s + Eigen::Vector2d(g(rng), g(rng)), sigma);
     se += (t.point_mm - p).squaredNorm();
     sr += t.rms_residual_px * t.rms_residual_px;
   }

@@ -1,7 +1,6 @@
 #include "calib/camera.h"
 
 #include <gtest/gtest.h>
-
 #include <opencv2/calib3d.hpp>
 
 namespace artiface::calib {

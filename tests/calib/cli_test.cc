@@ -1,12 +1,11 @@
 // The calibration commands end to end through CLI11: synthesise, calibrate, triangulate.
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <filesystem>
 #include <fstream>
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "calib/calib_io.h"
 #include "util/atomic_file.h"
@@ -37,7 +36,8 @@ void RunArtiface(std::vector<std::string> args) {
 TEST(CalibCli, SynthCalibrateTriangulate) {
   const auto dir = std::filesystem::temp_directory_path() / "artiface_calib_cli_test";
   std::filesystem::remove_all(dir);
-  RunArtiface({"synth", "calibration", "--out", (dir / "seq").string(), "--kind", "dots", "--frames", "6"});
+  RunArtiface(
+      {"synth", "calibration", "--out", (dir / "seq").string(), "--kind", "dots", "--frames", "6"});
   std::filesystem::create_directories(dir / "img");
   for (const auto& e : std::filesystem::directory_iterator(dir / "seq")) {
     if (e.path().extension() == ".png") {
@@ -49,16 +49,16 @@ TEST(CalibCli, SynthCalibrateTriangulate) {
   WriteFileAtomically(dir / "bad_rig.json", "{\"format\": \"artiface-rig\", \"version\": 1}");
   try {
     RunArtiface({"calibrate", "--rig", (dir / "bad_rig.json").string(), "--object",
-         (dir / "seq" / "object.txt").string(), "--images", (dir / "img").string(), "--seeds",
-         (dir / "seq" / "seeds.txt").string(), "--out", out});
+                 (dir / "seq" / "object.txt").string(), "--images", (dir / "img").string(),
+                 "--seeds", (dir / "seq" / "seeds.txt").string(), "--out", out});
     FAIL() << "no error";
   } catch (const InputError& e) {
     EXPECT_THAT(e.what(), HasSubstr("'camera': missing"));
   }
   EXPECT_FALSE(std::filesystem::exists(out));
   RunArtiface({"calibrate", "--rig", (dir / "seq" / "rig.json").string(), "--object",
-       (dir / "seq" / "object.txt").string(), "--images", (dir / "img").string(), "--seeds",
-       (dir / "seq" / "seeds.txt").string(), "--out", out});
+               (dir / "seq" / "object.txt").string(), "--images", (dir / "img").string(), "--seeds",
+               (dir / "seq" / "seeds.txt").string(), "--out", out});
   ASSERT_TRUE(std::filesystem::exists(out));
   const calib::CalibrationFile c = calib::LoadCalibration(out);
   // A world point seen in both views comes back within 0.05 mm.
@@ -69,7 +69,7 @@ TEST(CalibCli, SynthCalibrateTriangulate) {
                                            std::to_string(f->y()) + "," + std::to_string(s->x()) +
                                            "," + std::to_string(s->y()) + "\n");
   RunArtiface({"triangulate", "--calib", out, "--points", (dir / "pts.csv").string(), "--out",
-       (dir / "xyz.csv").string()});
+               (dir / "xyz.csv").string()});
   const std::string csv = ReadFile(dir / "xyz.csv");
   EXPECT_THAT(csv, HasSubstr("A,-70.00"));
   EXPECT_THAT(csv, HasSubstr(",ok"));

@@ -1,14 +1,14 @@
 // The "must show" on rendered frames of the synthetic calibration sequence
 // (1280x720, sensor noise sigma 2 grey levels, a 15 cm face volume): detection, both models,
 // the noise floor, the mirror plane, 3D accuracy, and bad input.
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include <cmath>
 #include <filesystem>
 #include <map>
 #include <numbers>
 #include <sstream>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 
 #include "calib/calib_io.h"
 #include "calib/calibrate.h"
@@ -188,9 +188,10 @@ TEST(RenderedSequence, DotObjectMeetsTheTargets) {
 class JobTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("artiface_calib_job_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
-            "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ =
+        std::filesystem::temp_directory_path() /
+        ("artiface_calib_job_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
+         "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
     synth::CalibrationSceneOptions o;
     o.kind = DetectionKind::kAruco;
@@ -247,7 +248,8 @@ TEST_F(JobTest, BadInputWritesNoCalibration) {
   EXPECT_THAT(e, HasSubstr("markers not found"));
   EXPECT_THAT(e, HasSubstr("DICT_5X5_50 ids 0 1 2"));
   // A malformed object file names the line.
-  WriteFileAtomically(dir_ / "bad.txt", "artiface-calibration-object 1\ndetection aruco DICT_4X4_50\npoint 1 2\n");
+  WriteFileAtomically(dir_ / "bad.txt",
+                      "artiface-calibration-object 1\ndetection aruco DICT_4X4_50\npoint 1 2\n");
   j = job_;
   j.object = dir_ / "bad.txt";
   EXPECT_THAT(ErrorOf(j), HasSubstr("bad.txt:3: expected 'point <id>"));

@@ -1,11 +1,11 @@
+#include <regex>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include "calib/calib_object.h"
 #include "calib/rig_io.h"
 #include "util/error.h"
-
-#include <regex>
 
 namespace artiface::calib {
 namespace {
@@ -52,11 +52,11 @@ TEST(RigIo, ErrorsNameLineAndField) {
   EXPECT_THAT(ErrorOf([] { ParseRig("{\n \"format\": \"artiface-rig\",\n oops }", "r.json"); }),
               HasSubstr("r.json:3:"));
   std::string text = RigToJson(ExampleRig());
-  const std::string bad_fx = std::regex_replace(text, std::regex("\"fx_px\": [0-9.e+]+"),
-                                                "\"fx_px\": -3");
+  const std::string bad_fx =
+      std::regex_replace(text, std::regex("\"fx_px\": [0-9.e+]+"), "\"fx_px\": -3");
   EXPECT_THAT(ErrorOf([&] { ParseRig(bad_fx, "r.json"); }), HasSubstr("camera.fx_px"));
-  const std::string bad_region = std::regex_replace(text, std::regex("\"width\": 640"),
-                                                    "\"width\": 900");
+  const std::string bad_region =
+      std::regex_replace(text, std::regex("\"width\": 640"), "\"width\": 900");
   EXPECT_THAT(ErrorOf([&] { ParseRig(bad_region, "r.json"); }), HasSubstr("views."));
   const std::string no_views = std::regex_replace(text, std::regex("\"views\""), "\"vews\"");
   EXPECT_THAT(ErrorOf([&] { ParseRig(no_views, "r.json"); }), HasSubstr("'views': missing"));

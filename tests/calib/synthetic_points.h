@@ -99,10 +99,9 @@ inline std::vector<FrameObservations> ObserveSequence(const MirrorRig& rig,
     f.frame_index = k;
     for (const auto& [id, p_obj] : object.points_mm) {
       const Eigen::Vector3d p = pose * p_obj;
-      const Eigen::Vector3d normal =
-          pose.rotation * (id < 100   ? Eigen::Vector3d(0, 0, -1)
-                           : id < 200 ? Eigen::Vector3d(1, 0, 0)
-                                      : Eigen::Vector3d(0, -1, 0));
+      const Eigen::Vector3d normal = pose.rotation * (id < 100   ? Eigen::Vector3d(0, 0, -1)
+                                                      : id < 200 ? Eigen::Vector3d(1, 0, 0)
+                                                                 : Eigen::Vector3d(0, -1, 0));
       for (View v : {View::kFront, View::kProfile}) {
         const Eigen::Vector3d c = v == View::kFront ? cam_centre : virtual_centre;
         if (!FacesCamera(p, normal, c)) continue;

@@ -1,10 +1,9 @@
 // The synthetic calibration sequence: its images agree with its ground truth.
 #include "synth/calibration/calibration_scene.h"
 
-#include <gtest/gtest.h>
-
 #include <filesystem>
 
+#include <gtest/gtest.h>
 #include <opencv2/aruco.hpp>
 #include <opencv2/core.hpp>
 
@@ -27,8 +26,8 @@ TEST(CalibrationScene, DotsAreRenderedWhereTheTruthSaysWithMirrorAndDistortion) 
     ASSERT_GT(scene.truth[1].views[v].size(), 30u);
     double worst = 0;
     for (const auto& p : scene.truth[1].views[v]) {
-      const auto c = calib::DotCentroid(img, p.pixel_px, 14, 5,
-                                        scene.rig.Region(static_cast<calib::View>(v)));
+      const auto c =
+          calib::DotCentroid(img, p.pixel_px, 14, 5, scene.rig.Region(static_cast<calib::View>(v)));
       if (!c) continue;
       worst = std::max(worst, (*c - p.pixel_px).norm());
     }
