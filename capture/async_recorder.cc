@@ -2,8 +2,8 @@
 
 namespace artiface::capture {
 
-AsyncRecorder::AsyncRecorder(std::filesystem::path path, int width, int height,
-                             PixelFormat format, AsyncRecorderOptions options)
+AsyncRecorder::AsyncRecorder(std::filesystem::path path, int width, int height, PixelFormat format,
+                             AsyncRecorderOptions options)
     : recorder_(std::move(path), width, height, format, options.recorder), options_(options) {
   if (options_.queue_frames < 1) options_.queue_frames = 1;
   worker_ = std::thread([this] { Run(); });

@@ -14,7 +14,8 @@ ImageSequenceSource::ImageSequenceSource(std::string pattern, int64_t first_inde
   if (count <= 0) throw CaptureError(description_ + ": the frame count must be positive");
   if (fps <= 0) throw CaptureError(description_ + ": the frame rate must be positive");
   if (std::count(pattern.begin(), pattern.end(), '%') != 1) {
-    throw CaptureError(description_ + ": the pattern needs exactly one integer conversion such as %06d");
+    throw CaptureError(description_ +
+                       ": the pattern needs exactly one integer conversion such as %06d");
   }
   for (int64_t i = 0; i < count; ++i) {
     char buf[4096];
@@ -46,8 +47,8 @@ void ImageSequenceSource::Open() {
   for (size_t i = 0; i < files_.size(); ++i) {
     const cv::Mat img = cv::imread(files_[i].string(), cv::IMREAD_UNCHANGED);
     if (img.empty()) continue;
-    format_ = FormatOfMat(img, description_ + ": frame " + std::to_string(i) + " ('" +
-                                   files_[i].string() + "')");
+    format_ = FormatOfMat(
+        img, description_ + ": frame " + std::to_string(i) + " ('" + files_[i].string() + "')");
     width_ = img.cols;
     height_ = img.rows;
     opened_ = true;
@@ -57,8 +58,8 @@ void ImageSequenceSource::Open() {
                      " images is readable (first: '" + files_.front().string() + "')");
 }
 
-static Frame ReadImage(const std::string& where, const std::filesystem::path& file, int width, int height,
-                PixelFormat format) {
+static Frame ReadImage(const std::string& where, const std::filesystem::path& file, int width,
+                       int height, PixelFormat format) {
   std::error_code ec;
   if (!std::filesystem::exists(file, ec)) {
     throw CaptureError(where + ": file '" + file.string() + "' is missing");
@@ -66,7 +67,8 @@ static Frame ReadImage(const std::string& where, const std::filesystem::path& fi
   Frame f;
   f.image = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
   if (f.image.empty()) {
-    throw CaptureError(where + ": file '" + file.string() + "' cannot be decoded (corrupt or not an image)");
+    throw CaptureError(where + ": file '" + file.string() +
+                       "' cannot be decoded (corrupt or not an image)");
   }
   f.format = FormatOfMat(f.image, where + " ('" + file.string() + "')");
   if (f.image.cols != width || f.image.rows != height || f.format != format) {

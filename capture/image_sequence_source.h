@@ -36,7 +36,9 @@ class ImageSequenceSource : public SeekableFrameSource {
   int64_t FrameCount() const override { return static_cast<int64_t>(files_.size()); }
   Frame ReadAt(int64_t index) override;
   void SeekTo(int64_t index) override;
-  const std::filesystem::path& FileOf(int64_t index) const { return files_.at(static_cast<size_t>(index)); }
+  const std::filesystem::path& FileOf(int64_t index) const {
+    return files_.at(static_cast<size_t>(index));
+  }
 
  private:
   ImageSequenceSource() = default;

@@ -157,8 +157,7 @@ struct LosslessEncoder::Slice {
   }
 };
 
-LosslessEncoder::LosslessEncoder(Codec codec, int width, int height, PixelFormat format,
-                                 int slices)
+LosslessEncoder::LosslessEncoder(Codec codec, int width, int height, PixelFormat format, int slices)
     : codec_(codec), width_(width), height_(height), format_(format) {
   if (width <= 0 || height <= 0) {
     throw CaptureError("encoder: invalid frame size " + std::to_string(width) + "x" +
@@ -236,7 +235,8 @@ void LosslessEncoder::Encode(const cv::Mat& image, std::vector<uint8_t>& out) {
     f->linesize[0] = static_cast<int>(band.step[0]);
     f->pts = 0;
     int err = avcodec_send_frame(sl.ctx, f);
-    if (err < 0) throw CaptureError(std::string("encoder: ") + CodecName(codec_) + ": " + AvError(err));
+    if (err < 0)
+      throw CaptureError(std::string("encoder: ") + CodecName(codec_) + ": " + AvError(err));
     std::vector<uint8_t>& o = slice_out_[i];
     o.clear();
     while ((err = avcodec_receive_packet(sl.ctx, sl.packet)) == 0) {
@@ -246,7 +246,8 @@ void LosslessEncoder::Encode(const cv::Mat& image, std::vector<uint8_t>& out) {
     if (err != AVERROR(EAGAIN) && err != AVERROR_EOF) {
       throw CaptureError(std::string("encoder: ") + CodecName(codec_) + ": " + AvError(err));
     }
-    if (o.empty()) throw CaptureError(std::string("encoder: ") + CodecName(codec_) + " returned no packet");
+    if (o.empty())
+      throw CaptureError(std::string("encoder: ") + CodecName(codec_) + " returned no packet");
   });
   out.clear();
   PutLe<uint32_t>(out, static_cast<uint32_t>(slices_.size()));
@@ -299,7 +300,9 @@ LosslessDecoder::LosslessDecoder(Codec codec, int width, int height, PixelFormat
     }
     at += size;
     const int err = avcodec_open2(sl->ctx, dec, nullptr);
-    if (err < 0) throw CaptureError(std::string("decoder: cannot open ") + CodecName(codec) + ": " + AvError(err));
+    if (err < 0)
+      throw CaptureError(std::string("decoder: cannot open ") + CodecName(codec) + ": " +
+                         AvError(err));
     sl->frame = av_frame_alloc();
     sl->packet = av_packet_alloc();
     slices_.push_back(std::move(sl));
@@ -322,7 +325,9 @@ void LosslessDecoder::Decode(const uint8_t* data, size_t size, cv::Mat& out) {
   }
   size_t at = 0;
   const uint32_t n = GetLe<uint32_t>(data, size, at);
-  if (n != slices_.size()) throw CaptureError("frame has " + std::to_string(n) + " slices, expected " + std::to_string(slices_.size()));
+  if (n != slices_.size())
+    throw CaptureError("frame has " + std::to_string(n) + " slices, expected " +
+                       std::to_string(slices_.size()));
   std::vector<size_t> offsets(n), sizes(n);
   size_t pos = at + 4 * static_cast<size_t>(n);
   for (uint32_t i = 0; i < n; ++i) {
@@ -340,9 +345,11 @@ void LosslessDecoder::Decode(const uint8_t* data, size_t size, cv::Mat& out) {
     p->size = static_cast<int>(sizes[i]);
     p->flags = AV_PKT_FLAG_KEY;
     int err = avcodec_send_packet(sl.ctx, p);
-    if (err < 0) throw CaptureError(std::string(CodecName(codec_)) + " decoding failed: " + AvError(err));
+    if (err < 0)
+      throw CaptureError(std::string(CodecName(codec_)) + " decoding failed: " + AvError(err));
     err = avcodec_receive_frame(sl.ctx, sl.frame);
-    if (err < 0) throw CaptureError(std::string(CodecName(codec_)) + " decoding failed: " + AvError(err));
+    if (err < 0)
+      throw CaptureError(std::string(CodecName(codec_)) + " decoding failed: " + AvError(err));
     AVFrame* f = sl.frame;
     if (f->width != width_ || f->height != sl.rows) {
       av_frame_unref(f);

@@ -1,15 +1,14 @@
 #include "capture/recording.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <sys/uio.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <chrono>
 #include <cstring>
+#include <fcntl.h>
 #include <fstream>
 #include <sstream>
+#include <sys/stat.h>
+#include <sys/uio.h>
+#include <unistd.h>
 
 namespace artiface::capture {
 namespace {
@@ -112,8 +111,7 @@ Recorder::Recorder(std::filesystem::path path, int width, int height, PixelForma
   crc = Crc32(header.data() + kFileHeaderFixed, extra.size(), crc);
   Put<uint32_t>(header.data(), 52, crc);
   iovec iov{header.data(), header.size()};
-  const char* log_header =
-      "index,sequence,timestamp_ns,dropped_before,byte_offset,payload_bytes\n";
+  const char* log_header = "index,sequence,timestamp_ns,dropped_before,byte_offset,payload_bytes\n";
   iovec liov{const_cast<char*>(log_header), std::strlen(log_header)};
   if (!WriteAll(fd_, &iov, 1) || !WriteAll(log_fd_, &liov, 1)) {
     const std::string err = Errno();
@@ -133,9 +131,8 @@ Recorder::~Recorder() {
 }
 
 void Recorder::Write(const Frame& frame) {
-  const std::string where = "recording '" + path_.string() + "': frame " +
-                            std::to_string(frames_) + " (sequence " +
-                            std::to_string(frame.sequence) + ")";
+  const std::string where = "recording '" + path_.string() + "': frame " + std::to_string(frames_) +
+                            " (sequence " + std::to_string(frame.sequence) + ")";
   if (fd_ < 0) throw CaptureError(where + ": the recorder is closed");
   if (frame.image.cols != width_ || frame.image.rows != height_ ||
       frame.image.type() != CvType(format_) || frame.format != format_) {
@@ -168,12 +165,10 @@ void Recorder::Write(const Frame& frame) {
   iovec iov[2] = {{header, kChunkHeader}, {payload_.data(), payload_.size()}};
   if (!WriteAll(fd_, iov, 2)) throw CaptureError(where + ": write failed (" + Errno() + ")");
   char line[160];
-  const int n = std::snprintf(line, sizeof line, "%lld,%lld,%lld,%lld,%lld,%zu\n",
-                              static_cast<long long>(frames_),
-                              static_cast<long long>(frame.sequence),
-                              static_cast<long long>(frame.timestamp_ns),
-                              static_cast<long long>(dropped_before),
-                              static_cast<long long>(offset_), payload_.size());
+  const int n = std::snprintf(
+      line, sizeof line, "%lld,%lld,%lld,%lld,%lld,%zu\n", static_cast<long long>(frames_),
+      static_cast<long long>(frame.sequence), static_cast<long long>(frame.timestamp_ns),
+      static_cast<long long>(dropped_before), static_cast<long long>(offset_), payload_.size());
   iovec liov{line, static_cast<size_t>(n)};
   if (!WriteAll(log_fd_, &liov, 1)) {
     throw CaptureError(where + ": writing the frame log failed (" + Errno() + ")");
@@ -249,7 +244,8 @@ void RecordingReader::Open() {
   ::fstat(fd_, &st);
   const int64_t file_size = st.st_size;
   uint8_t fixed[kFileHeaderFixed];
-  if (file_size < static_cast<int64_t>(kFileHeaderFixed) || !PreadAll(fd_, fixed, kFileHeaderFixed, 0)) {
+  if (file_size < static_cast<int64_t>(kFileHeaderFixed) ||
+      !PreadAll(fd_, fixed, kFileHeaderFixed, 0)) {
     ::close(fd_);
     fd_ = -1;
     throw CaptureError(name + ": too short for a recording header (" + std::to_string(file_size) +
@@ -261,12 +257,15 @@ void RecordingReader::Open() {
     throw CaptureError(name + ": " + what);
   };
   if (std::memcmp(fixed, kFileMagic, 8) != 0) fail("not an Artiface recording (bad magic)");
-  if (Get<uint32_t>(fixed, 12) != kVersion) fail("unsupported version " + std::to_string(Get<uint32_t>(fixed, 12)));
+  if (Get<uint32_t>(fixed, 12) != kVersion)
+    fail("unsupported version " + std::to_string(Get<uint32_t>(fixed, 12)));
   const uint32_t header_size = Get<uint32_t>(fixed, 8);
   const uint32_t extra_size = Get<uint32_t>(fixed, 48);
-  if (header_size != kFileHeaderFixed + extra_size || header_size > file_size) fail("damaged header");
+  if (header_size != kFileHeaderFixed + extra_size || header_size > file_size)
+    fail("damaged header");
   extradata_.resize(extra_size);
-  if (extra_size > 0 && !PreadAll(fd_, extradata_.data(), extra_size, kFileHeaderFixed)) fail("damaged header");
+  if (extra_size > 0 && !PreadAll(fd_, extradata_.data(), extra_size, kFileHeaderFixed))
+    fail("damaged header");
   uint32_t crc = Crc32(fixed, 52);
   crc = Crc32(extradata_.data(), extradata_.size(), crc);
   if (crc != Get<uint32_t>(fixed, 52)) fail("header CRC mismatch (damaged header)");
@@ -333,8 +332,10 @@ Frame RecordingReader::ReadAt(int64_t index) {
   const std::string where = Describe() + ": frame " + std::to_string(index) + " (sequence " +
                             std::to_string(e.sequence) + ")";
   buffer_.resize(e.size);
-  if (!PreadAll(fd_, buffer_.data(), e.size, e.offset)) throw CaptureError(where + ": read failed (" + Errno() + ")");
-  if (Crc32(buffer_.data(), e.size) != e.crc) throw CaptureError(where + ": payload CRC mismatch (corrupt frame)");
+  if (!PreadAll(fd_, buffer_.data(), e.size, e.offset))
+    throw CaptureError(where + ": read failed (" + Errno() + ")");
+  if (Crc32(buffer_.data(), e.size) != e.crc)
+    throw CaptureError(where + ": payload CRC mismatch (corrupt frame)");
   Frame f;
   f.sequence = e.sequence;
   f.timestamp_ns = e.timestamp_ns;

@@ -102,7 +102,9 @@ class RecordingReader : public SeekableFrameSource {
   const std::string& end_message() const { return end_message_; }
   /// Sequence number and timestamp of frame `index` without decoding it.
   int64_t SequenceAt(int64_t index) const { return index_.at(static_cast<size_t>(index)).sequence; }
-  int64_t TimestampAt(int64_t index) const { return index_.at(static_cast<size_t>(index)).timestamp_ns; }
+  int64_t TimestampAt(int64_t index) const {
+    return index_.at(static_cast<size_t>(index)).timestamp_ns;
+  }
 
  private:
   struct Entry {

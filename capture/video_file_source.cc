@@ -58,7 +58,8 @@ void VideoFileSource::Open() {
   int err = avformat_open_input(&av->fmt, path_.c_str(), nullptr, nullptr);
   if (err < 0) throw CaptureError(name + ": cannot open (" + AvError(err) + ")");
   err = avformat_find_stream_info(av->fmt, nullptr);
-  if (err < 0) throw CaptureError(name + ": cannot read the stream information (" + AvError(err) + ")");
+  if (err < 0)
+    throw CaptureError(name + ": cannot read the stream information (" + AvError(err) + ")");
   const AVCodec* codec = nullptr;
   av->stream = av_find_best_stream(av->fmt, AVMEDIA_TYPE_VIDEO, -1, -1, &codec, 0);
   if (av->stream < 0 || codec == nullptr) throw CaptureError(name + ": no decodable video stream");
@@ -67,13 +68,16 @@ void VideoFileSource::Open() {
   avcodec_parameters_to_context(av->dec, st->codecpar);
   av->dec->thread_count = 1;
   err = avcodec_open2(av->dec, codec, nullptr);
-  if (err < 0) throw CaptureError(name + ": cannot open the " + codec->name + " decoder (" + AvError(err) + ")");
+  if (err < 0)
+    throw CaptureError(name + ": cannot open the " + codec->name + " decoder (" + AvError(err) +
+                       ")");
   codec_name_ = codec->name;
   width_ = av->dec->width;
   height_ = av->dec->height;
   const AVPixelFormat pf = av->dec->pix_fmt;
   format_ = (pf == AV_PIX_FMT_GRAY8) ? PixelFormat::kGray8 : PixelFormat::kBgr24;
-  if (width_ <= 0 || height_ <= 0) throw CaptureError(name + ": the video stream has no frame size");
+  if (width_ <= 0 || height_ <= 0)
+    throw CaptureError(name + ": the video stream has no frame size");
   const AVRational fr = av_guess_frame_rate(av->fmt, st, nullptr);
   fps_ = fr.den > 0 ? av_q2d(fr) : 0;
   ns_per_tick_ = 1e9 * av_q2d(st->time_base);
@@ -127,7 +131,8 @@ void VideoFileSource::Open() {
             [](const FrameEntry& a, const FrameEntry& b) { return a.pts < b.pts; });
   frames_ = std::move(entries);
   start_pts_ = frames_.front().pts;
-  if (!truncated_) end_message_ = name + ": complete, " + std::to_string(frames_.size()) + " frames";
+  if (!truncated_)
+    end_message_ = name + ": complete, " + std::to_string(frames_.size()) + " frames";
   av_ = std::move(av);
   // Rewind for sequential reading.
   av_seek_frame(av_->fmt, av_->stream, frames_.front().seek_pts, AVSEEK_FLAG_BACKWARD);
@@ -138,21 +143,23 @@ void VideoFileSource::Open() {
 void VideoFileSource::Convert(Frame& out) {
   AVFrame* f = av_->frame;
   if (f->width != width_ || f->height != height_) {
-    throw CaptureError("frame size changed to " + std::to_string(f->width) + "x" + std::to_string(f->height));
+    throw CaptureError("frame size changed to " + std::to_string(f->width) + "x" +
+                       std::to_string(f->height));
   }
   const AVPixelFormat dst = format_ == PixelFormat::kGray8 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_BGR24;
   out.image.create(height_, width_, CvType(format_));
   out.format = format_;
   if (f->format == dst) {
-    const cv::Mat src(height_, width_, CvType(format_), f->data[0], static_cast<size_t>(f->linesize[0]));
+    const cv::Mat src(height_, width_, CvType(format_), f->data[0],
+                      static_cast<size_t>(f->linesize[0]));
     src.copyTo(out.image);
     return;
   }
   if (av_->sws == nullptr || av_->sws_src_format != f->format) {
     sws_freeContext(av_->sws);
-    av_->sws = sws_getContext(width_, height_, static_cast<AVPixelFormat>(f->format), width_, height_,
-                              dst, SWS_POINT | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT, nullptr,
-                              nullptr, nullptr);
+    av_->sws = sws_getContext(width_, height_, static_cast<AVPixelFormat>(f->format), width_,
+                              height_, dst, SWS_POINT | SWS_ACCURATE_RND | SWS_FULL_CHR_H_INT,
+                              nullptr, nullptr, nullptr);
     av_->sws_src_format = f->format;
     if (av_->sws == nullptr) {
       const char* n = av_get_pix_fmt_name(static_cast<AVPixelFormat>(f->format));
@@ -174,7 +181,9 @@ bool VideoFileSource::DecodeUntil(int64_t pts, Frame& out) {
       if (fpts >= pts) {
         Convert(out);
         av_frame_unref(av_->frame);
-        if (fpts != pts) throw CaptureError("the decoder skipped this frame (next has pts " + std::to_string(fpts) + ")");
+        if (fpts != pts)
+          throw CaptureError("the decoder skipped this frame (next has pts " +
+                             std::to_string(fpts) + ")");
         return true;
       }
       av_frame_unref(av_->frame);
@@ -197,7 +206,8 @@ bool VideoFileSource::DecodeUntil(int64_t pts, Frame& out) {
       }
       err = avcodec_send_packet(av_->dec, av_->packet);
       av_packet_unref(av_->packet);
-      if (err < 0 && err != AVERROR(EAGAIN)) throw CaptureError("decoding failed (" + AvError(err) + ")");
+      if (err < 0 && err != AVERROR(EAGAIN))
+        throw CaptureError("decoding failed (" + AvError(err) + ")");
       break;
     }
   }

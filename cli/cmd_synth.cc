@@ -21,7 +21,8 @@ CLI::App* SynthCommand(CLI::App& app) {
     return app.get_subcommand("synth");
   } catch (const CLI::OptionNotFound&) {
     CLI::App* synth = app.add_subcommand(
-        "synth", "Synthetic station: a mirrored-face scene and calibration object with ground truth");
+        "synth",
+        "Synthetic station: a mirrored-face scene and calibration object with ground truth");
     synth->require_subcommand(1);
     return synth;
   }
@@ -90,17 +91,21 @@ void RegisterSynthCommands(CLI::App& app) {
       ->required();
   session->add_option("--items", args->items, "Corpus items, comma-separated (default: all 34)")
       ->delimiter(',');
-  session->add_option("--frames-per-item", args->frames_per_item,
-                      "Frames per take (onset 1/4, plateau 1/2, offset 1/4)")
+  session
+      ->add_option("--frames-per-item", args->frames_per_item,
+                   "Frames per take (onset 1/4, plateau 1/2, offset 1/4)")
       ->check(CLI::Range(3, 100000));
   session->add_option("--seed", args->seed, "Seed of every random choice");
   session->add_option("--width", args->width, "Image width (px)")->check(CLI::Range(64, 8192));
   session->add_option("--height", args->height, "Image height (px)")->check(CLI::Range(36, 8192));
-  session->add_option("--fps", args->fps, "Camera frame rate (timestamps)")->check(CLI::PositiveNumber);
+  session->add_option("--fps", args->fps, "Camera frame rate (timestamps)")
+      ->check(CLI::PositiveNumber);
   session->add_option("--codec", args->codec, "Lossless codec: huffyuv, ffv1 or raw")
       ->check(CLI::IsMember({"huffyuv", "ffv1", "raw"}));
-  session->add_option("--noise", args->noise, "Sensor noise sigma (grey levels)")->check(CLI::Range(0.0, 50.0));
-  session->add_option("--blur", args->blur, "Gaussian blur sigma (px)")->check(CLI::Range(0.0, 10.0));
+  session->add_option("--noise", args->noise, "Sensor noise sigma (grey levels)")
+      ->check(CLI::Range(0.0, 50.0));
+  session->add_option("--blur", args->blur, "Gaussian blur sigma (px)")
+      ->check(CLI::Range(0.0, 10.0));
   session->add_option("--lighting-drift", args->drift, "Lighting drift amplitude (fraction)")
       ->check(CLI::Range(0.0, 0.5));
   session->add_option("--head-motion-mm", args->head_mm, "Head translation amplitude (mm)")

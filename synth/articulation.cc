@@ -36,8 +36,8 @@ calib::Rigid3 JawPose(const ArticulationParams& p, const Eigen::Vector3d& inciso
   const double c = std::cos(th), s = std::sin(th);
   calib::Rigid3 head_from_splint;
   head_from_splint.rotation << c, 0, s, 0, 1, 0, -s, 0, c;
-  head_from_splint.translation = head_from_splint.rotation * (incisor_rest - kCondyle) +
-                                 kCondyle + Eigen::Vector3d(p.jaw_advance_mm, 0, 0);
+  head_from_splint.translation = head_from_splint.rotation * (incisor_rest - kCondyle) + kCondyle +
+                                 Eigen::Vector3d(p.jaw_advance_mm, 0, 0);
   return head_from_splint;
 }
 
@@ -76,7 +76,7 @@ nlohmann::json VecJson(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()};
 }  // namespace
 
 std::array<double, ArticulationParams::kCount> ArticulationParams::AsArray() const {
-  return {jaw_rotation_deg, jaw_advance_mm, lip_protrusion_mm,
+  return {jaw_rotation_deg, jaw_advance_mm,  lip_protrusion_mm,
           lip_opening_mm,   lip_vertical_mm, larynx_mm};
 }
 
@@ -92,9 +92,9 @@ ArticulationParams ArticulationParams::FromArray(const std::array<double, kCount
 }
 
 const std::array<const char*, ArticulationParams::kCount>& ArticulationParams::Names() {
-  static const std::array<const char*, kCount> names{
-      "jaw_rotation_deg", "jaw_advance_mm", "lip_protrusion_mm",
-      "lip_opening_mm",   "lip_vertical_mm", "larynx_mm"};
+  static const std::array<const char*, kCount> names{"jaw_rotation_deg",  "jaw_advance_mm",
+                                                     "lip_protrusion_mm", "lip_opening_mm",
+                                                     "lip_vertical_mm",   "larynx_mm"};
   return names;
 }
 
@@ -126,10 +126,10 @@ BeadLayout DefaultBeadLayout() {
   // Front coordinates (y, z) of the skin beads: the midline-left of the face (y > 0, the side
   // the mirror shows), clear of the lips, the nose and the references.
   static const double kSkinYz[32][2] = {
-      {6, -30},  {6, -44},  {6, -58},  {16, 64},  {16, 46},  {16, -28}, {16, -42}, {16, -56},
-      {28, 50},  {28, 30},  {28, -28}, {28, -42}, {38, 22},  {38, 6},   {38, -10}, {38, -24},
-      {38, -38}, {48, 46},  {48, 14},  {48, -2},  {48, -18}, {48, -32}, {58, 22},  {58, 4},
-      {58, -14}, {8, -82},  {12, 90},  {50, 70},  {22, -66}, {40, -52}, {64, 10},  {30, 70}};
+      {6, -30},  {6, -44}, {6, -58},  {16, 64},  {16, 46},  {16, -28}, {16, -42}, {16, -56},
+      {28, 50},  {28, 30}, {28, -28}, {28, -42}, {38, 22},  {38, 6},   {38, -10}, {38, -24},
+      {38, -38}, {48, 46}, {48, 14},  {48, -2},  {48, -18}, {48, -32}, {58, 22},  {58, 4},
+      {58, -14}, {8, -82}, {12, 90},  {50, 70},  {22, -66}, {40, -52}, {64, 10},  {30, 70}};
   for (int i = 0; i < 32; ++i) {
     LayoutMarker m = SkinMarker(SkinName(i), kSkinYz[i][0], kSkinYz[i][1], r);
     const double y = m.rest_head_mm.y(), z = m.rest_head_mm.z();
@@ -144,9 +144,8 @@ BeadLayout DefaultBeadLayout() {
   layout.references.push_back(SkinMarker("ref3", 56, 36, r));
   // Splint markers in the splint frame (origin: lower-incisor tip in occlusion): the splint
   // leaves the mouth and bends down in front of the chin, clear of the lips.
-  const std::array<Eigen::Vector3d, 3> splint{Eigen::Vector3d(34, 0, -36),
-                                              Eigen::Vector3d(44, 16, -46),
-                                              Eigen::Vector3d(38, -14, -56)};
+  const std::array<Eigen::Vector3d, 3> splint{
+      Eigen::Vector3d(34, 0, -36), Eigen::Vector3d(44, 16, -46), Eigen::Vector3d(38, -14, -56)};
   for (int i = 0; i < 3; ++i) {
     LayoutMarker m;
     m.name = "splint" + std::to_string(i + 1);
@@ -241,10 +240,10 @@ Measures ComputeMeasures(const Eigen::Vector3d& incisor,
   Measures m;
   m.jaw_hei = incisor.z();
   m.jaw_adv = incisor.x();
-  m.pro_top = lips[4].x();                     // lip05
-  m.lip_hei = lips[19].z() - lips[26].z();     // lip20 - lip27
-  m.lip_top = lips[19].z();                    // lip20
-  m.lip_wid = lips[8].y() - lips[0].y();       // lip09 - lip01
+  m.pro_top = lips[4].x();                  // lip05
+  m.lip_hei = lips[19].z() - lips[26].z();  // lip20 - lip27
+  m.lip_top = lips[19].z();                 // lip20
+  m.lip_wid = lips[8].y() - lips[0].y();    // lip09 - lip01
   return m;
 }
 
@@ -278,9 +277,9 @@ Articulation Articulate(const ArticulationParams& p, const BeadLayout& layout,
   a.lips[0] = ContourPoint(l, -1, l.x_uo, l.z_uo, 0.5);
   a.lips[8] = ContourPoint(l, 1, l.x_uo, l.z_uo, 0.5);
   for (int k = 0; k < 7; ++k) {
-    a.lips[1 + k] = ContourPoint(l, kOuter[k], l.x_uo, l.z_uo, 0.5);   // lip02..08
-    a.lips[9 + k] = ContourPoint(l, -kOuter[k], l.x_lo, l.z_lo, 0.5);  // lip10..16
-    a.lips[16 + k] = ContourPoint(l, kInner[k], l.x_ui, l.z_ui, 0.7);  // lip17..23
+    a.lips[1 + k] = ContourPoint(l, kOuter[k], l.x_uo, l.z_uo, 0.5);    // lip02..08
+    a.lips[9 + k] = ContourPoint(l, -kOuter[k], l.x_lo, l.z_lo, 0.5);   // lip10..16
+    a.lips[16 + k] = ContourPoint(l, kInner[k], l.x_ui, l.z_ui, 0.7);   // lip17..23
     a.lips[23 + k] = ContourPoint(l, -kInner[k], l.x_li, l.z_li, 0.7);  // lip24..30
   }
   a.measures = ComputeMeasures(a.incisor, a.lips);
@@ -311,7 +310,8 @@ Articulation Articulate(const ArticulationParams& p, const BeadLayout& layout,
                      m.larynx_weight * Eigen::Vector3d(0, 0, p.larynx_mm));
   }
   for (const LayoutMarker& m : layout.references) a.references.push_back(m.rest_head_mm);
-  for (const LayoutMarker& m : layout.splint) a.splint.push_back(a.head_from_splint * m.rest_head_mm);
+  for (const LayoutMarker& m : layout.splint)
+    a.splint.push_back(a.head_from_splint * m.rest_head_mm);
   return a;
 }
 
@@ -353,11 +353,11 @@ const std::vector<CorpusItem>& ReferenceCorpus() {
     // French oral vowels: jaw rotation (deg), jaw advance, protrusion, extra opening, upper-lip
     // vertical, larynx (mm).
     static const V kVowels[10] = {
-        {"i", "i", 3, 0.5, -2, 4, 1, 2},      {"e", "e", 5, 0.3, -1.5, 4, 0.5, 1},
-        {"E", "ɛ", 8, 0, -1, 4.5, 0, 0},      {"a", "a", 13, -1, 0, 5, -0.5, -1},
+        {"i", "i", 3, 0.5, -2, 4, 1, 2},       {"e", "e", 5, 0.3, -1.5, 4, 0.5, 1},
+        {"E", "ɛ", 8, 0, -1, 4.5, 0, 0},       {"a", "a", 13, -1, 0, 5, -0.5, -1},
         {"O", "ɔ", 10, -0.5, 2.5, 3.5, 0, -2}, {"o", "o", 6, -0.3, 4.5, 1.5, 0.5, -3},
-        {"u", "u", 3, 0, 6.5, 0, 1, -4},      {"y", "y", 3, 0.5, 6, 0, 1, -3},
-        {"2", "ø", 5, 0, 4.5, 1, 0.5, -2},    {"9", "œ", 8, -0.3, 2.5, 2.5, 0, -1}};
+        {"u", "u", 3, 0, 6.5, 0, 1, -4},       {"y", "y", 3, 0.5, 6, 0, 1, -3},
+        {"2", "ø", 5, 0, 4.5, 1, 0.5, -2},     {"9", "œ", 8, -0.3, 2.5, 2.5, 0, -1}};
     std::vector<CorpusItem> items;
     for (const V& v : kVowels) {
       ArticulationParams p;
@@ -436,7 +436,8 @@ std::array<double, ArticulationParams::kCount> ParameterStdDevs() {
   for (double& m : mean) m /= static_cast<double>(corpus.size());
   for (const CorpusItem& it : corpus) {
     const auto a = it.target.AsArray();
-    for (int k = 0; k < ArticulationParams::kCount; ++k) sq[k] += (a[k] - mean[k]) * (a[k] - mean[k]);
+    for (int k = 0; k < ArticulationParams::kCount; ++k)
+      sq[k] += (a[k] - mean[k]) * (a[k] - mean[k]);
   }
   for (double& s : sq) s = std::sqrt(s / static_cast<double>(corpus.size() - 1));
   return sq;
@@ -458,7 +459,8 @@ std::vector<FrameArticulation> GenerateSession(const std::vector<std::string>& i
   for (size_t i = 0; i < items.size(); ++i) {
     const CorpusItem& item = FindCorpusItem(items[i]);
     auto target = item.target.AsArray();
-    for (int k = 0; k < ArticulationParams::kCount; ++k) target[k] += 0.08 * spread[k] * Normal(rng);
+    for (int k = 0; k < ArticulationParams::kCount; ++k)
+      target[k] += 0.08 * spread[k] * Normal(rng);
     for (int f = 0; f < frames_per_item; ++f) {
       FrameArticulation fa;
       fa.item_index = static_cast<int>(i);

@@ -53,13 +53,13 @@ struct LayoutMarker {
 /// The station's bead layout: 32 skin beads, 3 head references, the splint markers (given in
 /// the splint frame, whose origin is the lower-incisor tip at rest) and bead appearance.
 struct BeadLayout {
-  std::vector<LayoutMarker> skin;       // skin01..skin32
+  std::vector<LayoutMarker> skin;        // skin01..skin32
   std::vector<LayoutMarker> references;  // ref1..ref3 (head frame)
   std::vector<LayoutMarker> splint;      // splint1..splint3 (splint frame)
   Eigen::Vector3d incisor_in_splint_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d incisor_rest_head_mm{-1.5, 0, -2.0};
   double bead_diameter_mm = 3.0;
-  std::array<int, 3> bead_bgr{235, 235, 240};      // white plastic beads
+  std::array<int, 3> bead_bgr{235, 235, 240};        // white plastic beads
   std::array<int, 3> splint_bead_bgr{40, 200, 240};  // yellow markers on the splint
 };
 
@@ -75,7 +75,7 @@ BeadLayout BeadLayoutFromJson(const std::string& json, const std::string& file_n
 /// The articulated head-frame geometry of one frame.
 struct Articulation {
   ArticulationParams params;
-  calib::Rigid3 head_from_splint;     // the jaw (splint) pose
+  calib::Rigid3 head_from_splint;  // the jaw (splint) pose
   Eigen::Vector3d incisor = Eigen::Vector3d::Zero();
   std::array<Eigen::Vector3d, 30> lips;  // lip01..lip30
   std::vector<Eigen::Vector3d> skin;     // skin01..skin32

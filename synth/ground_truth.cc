@@ -40,8 +40,12 @@ std::string RigToJson(const calib::MirrorRig& rig) {
   j["format"] = "artiface-rig";
   j["version"] = 1;
   j["units"] = {{"3d", "mm"}, {"2d", "px"}};
-  j["camera"] = {{"width_px", k.width_px}, {"height_px", k.height_px}, {"fx_px", k.fx_px},
-                 {"fy_px", k.fy_px},       {"cx_px", k.cx_px},         {"cy_px", k.cy_px},
+  j["camera"] = {{"width_px", k.width_px},
+                 {"height_px", k.height_px},
+                 {"fx_px", k.fx_px},
+                 {"fy_px", k.fy_px},
+                 {"cx_px", k.cx_px},
+                 {"cy_px", k.cy_px},
                  {"distortion_k1_k2_p1_p2_k3", {k.k1, k.k2, k.p1, k.p2, k.k3}}};
   j["cam_from_world"] = {{"rotation", Mat3Json(rig.cam_from_world.rotation)},
                          {"translation_mm",
@@ -74,7 +78,8 @@ calib::MirrorRig RigFromJson(const std::string& text, const std::string& file) {
     rig.camera.cx_px = c.at("cx_px").get<double>();
     rig.camera.cy_px = c.at("cy_px").get<double>();
     const auto d = c.at("distortion_k1_k2_p1_p2_k3").get<std::vector<double>>();
-    if (d.size() != 5) throw InputError(file + ": field 'camera.distortion_k1_k2_p1_p2_k3' needs 5 numbers");
+    if (d.size() != 5)
+      throw InputError(file + ": field 'camera.distortion_k1_k2_p1_p2_k3' needs 5 numbers");
     rig.camera.k1 = d[0];
     rig.camera.k2 = d[1];
     rig.camera.p1 = d[2];
@@ -82,9 +87,11 @@ calib::MirrorRig RigFromJson(const std::string& text, const std::string& file) {
     rig.camera.k3 = d[4];
     const auto rot = j.at("cam_from_world").at("rotation").get<std::vector<std::vector<double>>>();
     const auto tr = j.at("cam_from_world").at("translation_mm").get<std::vector<double>>();
-    if (rot.size() != 3 || tr.size() != 3) throw InputError(file + ": field 'cam_from_world' is malformed");
+    if (rot.size() != 3 || tr.size() != 3)
+      throw InputError(file + ": field 'cam_from_world' is malformed");
     for (int r = 0; r < 3; ++r) {
-      if (rot[r].size() != 3) throw InputError(file + ": field 'cam_from_world.rotation' is malformed");
+      if (rot[r].size() != 3)
+        throw InputError(file + ": field 'cam_from_world.rotation' is malformed");
       for (int k = 0; k < 3; ++k) rig.cam_from_world.rotation(r, k) = rot[r][k];
       rig.cam_from_world.translation(r) = tr[r];
     }
@@ -148,8 +155,8 @@ void TruthWriter::Append(const FrameTruth& t) {
   for (int r = 0; r < 3; ++r) std::fprintf(frames_, ",%.10f", t.world_from_head.translation(r));
   std::fprintf(frames_, ",%.8f\n", t.lighting_gain);
   if (std::fflush(points_) != 0 || std::fflush(frames_) != 0) {
-    throw InputError(points_path_.string() + ": write failed at frame " + std::to_string(f) +
-                     ": " + std::strerror(errno));
+    throw InputError(points_path_.string() + ": write failed at frame " + std::to_string(f) + ": " +
+                     std::strerror(errno));
   }
 }
 
@@ -169,8 +176,8 @@ std::vector<TruthPointRow> ReadTruthPoints(const std::filesystem::path& path) {
     while (std::getline(ss, cell, ',')) f.push_back(cell);
     if (!line.empty() && line.back() == ',') f.emplace_back();
     if (f.size() != 15) {
-      throw InputError(path.string() + ":" + std::to_string(line_no) + ": expected 15 fields, got " +
-                       std::to_string(f.size()));
+      throw InputError(path.string() + ":" + std::to_string(line_no) +
+                       ": expected 15 fields, got " + std::to_string(f.size()));
     }
     try {
       TruthPointRow r;

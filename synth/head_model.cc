@@ -39,8 +39,8 @@ double ValueNoise(const Eigen::Vector3d& p) {
   for (int dz = 0; dz < 2; ++dz)
     for (int dy = 0; dy < 2; ++dy)
       for (int dx = 0; dx < 2; ++dx) {
-        const double weight = (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) *
-                              (dz ? w.z() : 1 - w.z());
+        const double weight =
+            (dx ? w.x() : 1 - w.x()) * (dy ? w.y() : 1 - w.y()) * (dz ? w.z() : 1 - w.z());
         acc += weight * Hash(ix + dx, iy + dy, iz + dz);
       }
   return acc;
@@ -72,7 +72,8 @@ double HeadSdf(const Eigen::Vector3d& p, const JawMotion* jaw_motion) {
 Eigen::Vector3d HeadNormal(const Eigen::Vector3d& p, const JawMotion* j) {
   const double h = 0.05;
   const Eigen::Vector3d ex(h, 0, 0), ey(0, h, 0), ez(0, 0, h);
-  Eigen::Vector3d g(HeadSdf(p + ex, j) - HeadSdf(p - ex, j), HeadSdf(p + ey, j) - HeadSdf(p - ey, j),
+  Eigen::Vector3d g(HeadSdf(p + ex, j) - HeadSdf(p - ex, j),
+                    HeadSdf(p + ey, j) - HeadSdf(p - ey, j),
                     HeadSdf(p + ez, j) - HeadSdf(p - ez, j));
   return g.normalized();
 }
@@ -103,7 +104,7 @@ double SkinAlbedo(const Eigen::Vector3d& p_now, const JawMotion* jaw) {
     const double cranium = EllipsoidSdf(p_now, {-75, 0, 25}, {88, 72, 112});
     if (JawSdf(p_now, jaw) < cranium) p = JawRest(p_now, jaw);
   }
-  const double blotch = ValueNoise(p / 9.0);             // slow, cm-scale
+  const double blotch = ValueNoise(p / 9.0);                              // slow, cm-scale
   const double grain = ValueNoise(p / 1.3 + Eigen::Vector3d(31, 17, 5));  // pores
   const double fine = ValueNoise(p / 0.6 + Eigen::Vector3d(3, 71, 13));
   double a = 0.88 + 0.14 * (blotch - 0.5) + 0.16 * (grain - 0.5) + 0.08 * (fine - 0.5);

@@ -11,8 +11,8 @@
 namespace artiface::synth {
 
 DistortionWarp::DistortionWarp(const calib::Intrinsics& camera) {
-  identity_ = camera.k1 == 0 && camera.k2 == 0 && camera.p1 == 0 && camera.p2 == 0 &&
-              camera.k3 == 0;
+  identity_ =
+      camera.k1 == 0 && camera.k2 == 0 && camera.p1 == 0 && camera.p2 == 0 && camera.k3 == 0;
   if (identity_) return;
   cv::Mat mapx(camera.height_px, camera.width_px, CV_32FC1);
   cv::Mat mapy(camera.height_px, camera.width_px, CV_32FC1);

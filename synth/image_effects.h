@@ -80,7 +80,7 @@ class NoiseTable {
 struct SensorEffects {
   double noise_sigma_grey = 2.0;
   double blur_sigma_px = 0.6;
-  double lighting_gain = 1.0;          // constant part of the gain
+  double lighting_gain = 1.0;  // constant part of the gain
   double lighting_drift_amplitude = 0.03;
   double lighting_drift_period_frames = 240;
 };

@@ -10,7 +10,8 @@ SyntheticCameraSource::SyntheticCameraSource(std::shared_ptr<const SceneRenderer
                                              LiveSourceOptions options)
     : renderer_(std::move(renderer)), session_(std::move(session)), options_(options) {
   if (!renderer_) throw capture::CaptureError("synthetic scene: no renderer");
-  if (options_.fps <= 0) throw capture::CaptureError("synthetic scene: the frame rate must be positive");
+  if (options_.fps <= 0)
+    throw capture::CaptureError("synthetic scene: the frame rate must be positive");
 }
 
 void SyntheticCameraSource::Start() {
@@ -41,7 +42,8 @@ bool SyntheticCameraSource::Read(capture::Frame& frame) {
   if (scene_frame_ >= FrameCount()) return false;
   if (options_.real_time) {
     std::this_thread::sleep_until(
-        start_time_ + std::chrono::nanoseconds(std::llround(static_cast<double>(scene_frame_) * 1e9 / options_.fps)));
+        start_time_ + std::chrono::nanoseconds(
+                          std::llround(static_cast<double>(scene_frame_) * 1e9 / options_.fps)));
   }
   frame = ReadAt(scene_frame_);
   ++scene_frame_;

@@ -47,7 +47,8 @@ std::vector<cv::Point> ToFixedPoint(const std::vector<Eigen::Vector2d>& pts, int
 }
 
 // Least-squares 2D affine transform mapping src to dst.
-cv::Mat FitAffine(const std::vector<Eigen::Vector2d>& src, const std::vector<Eigen::Vector2d>& dst) {
+cv::Mat FitAffine(const std::vector<Eigen::Vector2d>& src,
+                  const std::vector<Eigen::Vector2d>& dst) {
   Eigen::MatrixXd a(2 * src.size(), 6);
   Eigen::VectorXd b(2 * src.size());
   a.setZero();
@@ -293,10 +294,9 @@ FrameTruth SceneRenderer::Truth(int64_t frame, const FrameArticulation& articula
   truth.frame = frame;
   truth.articulation = articulation;
   truth.world_from_head = WorldFromHead(frame);
-  truth.lighting_gain =
-      options_.effects.lighting_gain *
-      LightingDriftGain(frame, options_.effects.lighting_drift_amplitude,
-                        options_.effects.lighting_drift_period_frames);
+  truth.lighting_gain = options_.effects.lighting_gain *
+                        LightingDriftGain(frame, options_.effects.lighting_drift_amplitude,
+                                          options_.effects.lighting_drift_period_frames);
   const Articulation a = Articulate(articulation.params, layout_);
   truth.measures = a.measures;
   const calib::Rigid3& w_h = truth.world_from_head;
@@ -358,7 +358,8 @@ FrameTruth SceneRenderer::Truth(int64_t frame, const FrameArticulation& articula
     add(layout_.references[i].name, a.references[i], &layout_.references[i].normal_head,
         &layout_.references[i].rest_head_mm, true);
   }
-  for (size_t i = 0; i < a.splint.size(); ++i) add(layout_.splint[i].name, a.splint[i], nullptr, nullptr, true);
+  for (size_t i = 0; i < a.splint.size(); ++i)
+    add(layout_.splint[i].name, a.splint[i], nullptr, nullptr, true);
   return truth;
 }
 
@@ -371,10 +372,11 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
   const std::shared_ptr<const cv::Mat> head_image = HeadImage(articulation.params);
   const cv::Mat& head = head_image ? *head_image : static_head_;
 
-  // 1. The head (at rest, or with the jaw of this frame's bucket), moved by a per-view affine approximation of the head motion (the
-  // skin texture is a backdrop; the measured features below are drawn exactly).
-  static const Eigen::Vector3d kAnchors[] = {{10, 0, 30},  {0, 40, 0},   {-20, 60, 40},
-                                             {0, 20, -45}, {5, 10, 70},  {-40, 65, -20}};
+  // 1. The head (at rest, or with the jaw of this frame's bucket), moved by a per-view affine
+  // approximation of the head motion (the skin texture is a backdrop; the measured features below
+  // are drawn exactly).
+  static const Eigen::Vector3d kAnchors[] = {{10, 0, 30},  {0, 40, 0},  {-20, 60, 40},
+                                             {0, 20, -45}, {5, 10, 70}, {-40, 65, -20}};
   for (int v = 0; v < 2; ++v) {
     const auto view = static_cast<calib::View>(v);
     std::vector<Eigen::Vector2d> src, dst;
@@ -394,8 +396,7 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
     m.at<double>(0, 2) += m.at<double>(0, 0) * ox + m.at<double>(0, 1) * oy - ox;
     m.at<double>(1, 2) += m.at<double>(1, 0) * ox + m.at<double>(1, 1) * oy - oy;
     cv::Mat out_roi = ideal(roi);
-    cv::warpAffine(head(roi), out_roi, m, roi.size(), cv::INTER_LINEAR,
-                   cv::BORDER_REPLICATE);
+    cv::warpAffine(head(roi), out_roi, m, roi.size(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   }
 
   // 2. Lips (blue surface, dark opening) and the splint's frame, in the ideal image.

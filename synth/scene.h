@@ -48,10 +48,10 @@ struct Occlusion {
 struct SceneOptions {
   uint64_t seed = 1;
   SensorEffects effects;
-  double head_motion_mm = 0.8;     // amplitude of the head's translation per axis
-  double head_motion_deg = 0.6;    // amplitude of its rotation per axis
+  double head_motion_mm = 0.8;   // amplitude of the head's translation per axis
+  double head_motion_deg = 0.6;  // amplitude of its rotation per axis
   double head_motion_period_frames = 150;
-  int bead_supersample = 4;        // sub-samples per pixel side for beads
+  int bead_supersample = 4;  // sub-samples per pixel side for beads
   // The jaw-chin skin follows the jaw (the lower face is re-rendered once per bucket of
   // 1.5 degrees of jaw rotation and 1 mm of advance, then cached); false: a static head.
   bool moving_jaw = true;
@@ -60,7 +60,7 @@ struct SceneOptions {
 
 /// The ground truth of one point in one frame.
 struct PointTruth {
-  std::string name;   // incisor, lip01..lip30, skin01..skin32, ref1..ref3, splint1..splint3
+  std::string name;  // incisor, lip01..lip30, skin01..skin32, ref1..ref3, splint1..splint3
   Eigen::Vector3d world_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d head_mm = Eigen::Vector3d::Zero();
   std::array<Eigen::Vector2d, 2> image_px{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};
@@ -74,7 +74,7 @@ struct PointTruth {
 struct FrameTruth {
   int64_t frame = 0;
   FrameArticulation articulation;
-  Measures measures;               // from the true head-frame geometry
+  Measures measures;  // from the true head-frame geometry
   calib::Rigid3 world_from_head;
   double lighting_gain = 1;
   std::vector<PointTruth> points;  // incisor, lips, skin, refs, splint, in that order
@@ -86,8 +86,7 @@ struct FrameTruth {
 /// camera frame (z forward); shading gives the highlight (its brightness centroid is biased
 /// toward the light, as a real bead's; the silhouette is not).
 void DrawBead(cv::Mat& bgr, const Eigen::Vector2d& centre_px, double radius_px,
-              const cv::Vec3b& colour_bgr, const Eigen::Vector3d& light_in_view,
-              int supersample);
+              const cv::Vec3b& colour_bgr, const Eigen::Vector3d& light_in_view, int supersample);
 
 class SceneRenderer {
  public:
@@ -121,7 +120,7 @@ class SceneRenderer {
   calib::Rigid3 rest_world_from_head_;
   DistortionWarp warp_;
   NoiseTable noise_;
-  cv::Mat static_head_;  // ideal image of the head at rest, both views
+  cv::Mat static_head_;               // ideal image of the head at rest, both views
   std::array<cv::Rect, 2> jaw_rect_;  // per view, the pixels the jaw can change
   mutable std::mutex cache_mutex_;
   mutable std::map<std::pair<int, int>, std::shared_ptr<const cv::Mat>> jaw_cache_;

@@ -17,8 +17,8 @@ Occlusion ParseOcclusion(const std::string& text) {
   std::stringstream ss(text);
   std::string part;
   while (std::getline(ss, part, ':')) f.push_back(part);
-  const std::string usage = "occlusion '" + text +
-                            "': expected MARKER:FIRST:LAST[:front|profile] or MARKER:lost:FRAME";
+  const std::string usage =
+      "occlusion '" + text + "': expected MARKER:FIRST:LAST[:front|profile] or MARKER:lost:FRAME";
   Occlusion o;
   try {
     if (f.size() == 3 && f[1] == "lost") {
@@ -107,7 +107,8 @@ SessionSummary WriteSyntheticSession(const SessionSpec& spec) {
   meta["occlusions"] = occ;
   nlohmann::json spread;
   const auto sd = ParameterStdDevs();
-  for (int k = 0; k < ArticulationParams::kCount; ++k) spread[ArticulationParams::Names()[k]] = sd[k];
+  for (int k = 0; k < ArticulationParams::kCount; ++k)
+    spread[ArticulationParams::Names()[k]] = sd[k];
   meta["parameter_std_over_corpus"] = spread;
   WriteFileAtomically(dir / "session.json", meta.dump(2) + "\n");
 

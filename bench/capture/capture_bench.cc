@@ -3,12 +3,11 @@
 // ratio to raw, sequential decoding, and frame-exact random access (ours against OpenCV's
 // CAP_PROP_POS_FRAMES seek on the same kind of file). Wall-clock times: HuffYUV and FFV1 code
 // a frame as two slices on two threads.
-#include <benchmark/benchmark.h>
-
 #include <chrono>
 #include <filesystem>
 #include <random>
 
+#include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
@@ -115,13 +114,20 @@ void BM_RecordingRandomAccess(benchmark::State& state) {
     benchmark::DoNotOptimize(reader.ReadAt(pick(rng)).image.data);
     ++n;
   }
-  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
-                    static_cast<double>(n);
+  const double ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() /
+      static_cast<double>(n);
   state.counters["x_budget_20ms"] = ms / 20.0;  // below 1: within the labelling budget
-  state.counters["open_ms_per_1000_frames"] = open_ms * 1000.0 / static_cast<double>(reader.FrameCount());
+  state.counters["open_ms_per_1000_frames"] =
+      open_ms * 1000.0 / static_cast<double>(reader.FrameCount());
   state.SetLabel(CodecName(codec));
 }
-BENCHMARK(BM_RecordingRandomAccess)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RecordingRandomAccess)
+    ->Arg(0)
+    ->Arg(1)
+    ->Arg(2)
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 std::filesystem::path MakeMkv() {
   const auto path = BenchDir() / "random_ffv1_opencv.mkv";

@@ -17,7 +17,8 @@ TEST(AsyncRecorder, BlockingModeKeepsEveryFrame) {
   o.drop_when_full = false;
   {
     AsyncRecorder rec(path, 160, 96, PixelFormat::kBgr24, o);
-    for (int i = 0; i < 25; ++i) EXPECT_TRUE(rec.Write(TestFrame(160, 96, PixelFormat::kBgr24, i, i)));
+    for (int i = 0; i < 25; ++i)
+      EXPECT_TRUE(rec.Write(TestFrame(160, 96, PixelFormat::kBgr24, i, i)));
     rec.Close();
     EXPECT_EQ(rec.frames_written(), 25);
     EXPECT_EQ(rec.frames_dropped_by_recorder(), 0);
@@ -26,7 +27,9 @@ TEST(AsyncRecorder, BlockingModeKeepsEveryFrame) {
   r.Open();
   ASSERT_EQ(r.FrameCount(), 25);
   for (int i = 0; i < 25; ++i) {
-    EXPECT_EQ(cv::norm(r.ReadAt(i).image, TestFrame(160, 96, PixelFormat::kBgr24, i, i).image, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(r.ReadAt(i).image, TestFrame(160, 96, PixelFormat::kBgr24, i, i).image,
+                       cv::NORM_INF),
+              0);
   }
 }
 
@@ -38,7 +41,8 @@ TEST(AsyncRecorder, DropModeNeverBlocksAndLogsTheGaps) {
   int64_t accepted = 0;
   {
     std::vector<Frame> frames;
-    for (int i = 0; i < 30; ++i) frames.push_back(TestFrame(640, 360, PixelFormat::kBgr24, i % 5, i));
+    for (int i = 0; i < 30; ++i)
+      frames.push_back(TestFrame(640, 360, PixelFormat::kBgr24, i % 5, i));
     AsyncRecorder rec(path, 640, 360, PixelFormat::kBgr24, o);
     // Back to back, far faster than FFV1 encodes.
     for (const Frame& f : frames) accepted += rec.Write(f);
@@ -58,7 +62,9 @@ TEST(AsyncRecorder, DropModeNeverBlocksAndLogsTheGaps) {
   EXPECT_EQ(gaps, 30 - accepted);
   for (int64_t i = 0; i < r.FrameCount(); ++i) {
     const Frame f = r.ReadAt(i);
-    EXPECT_EQ(cv::norm(f.image, TestFrame(640, 360, PixelFormat::kBgr24, f.sequence % 5, 0).image, cv::NORM_INF), 0);
+    EXPECT_EQ(cv::norm(f.image, TestFrame(640, 360, PixelFormat::kBgr24, f.sequence % 5, 0).image,
+                       cv::NORM_INF),
+              0);
   }
 }
 

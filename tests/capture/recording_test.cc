@@ -1,11 +1,11 @@
 #include "capture/recording.h"
 
-#include <gtest/gtest.h>
+#include <fstream>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <fstream>
+#include <gtest/gtest.h>
 
 #include "tests/capture/test_frames.h"
 
@@ -33,7 +33,8 @@ TEST_P(RoundTrip, FramesReadBackPixelIdenticalWithSequenceAndTimestamps) {
     RecorderOptions o;
     o.codec = codec;
     Recorder rec(path, w, h, format, o);
-    for (size_t i = 0; i < seq.size(); ++i) rec.Write(TestFrame(w, h, format, static_cast<int64_t>(i), seq[i]));
+    for (size_t i = 0; i < seq.size(); ++i)
+      rec.Write(TestFrame(w, h, format, static_cast<int64_t>(i), seq[i]));
     EXPECT_EQ(rec.frames_written(), 10);
     EXPECT_EQ(rec.frames_dropped(), 3);
   }
@@ -69,17 +70,17 @@ TEST_P(RoundTrip, FramesReadBackPixelIdenticalWithSequenceAndTimestamps) {
   EXPECT_EQ(log[9].timestamp_ns, TestFrame(w, h, format, 9, 12).timestamp_ns);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Codecs, RoundTrip,
-    ::testing::Values(CodecCase{Codec::kRaw, PixelFormat::kBgr24},
-                      CodecCase{Codec::kHuffyuv, PixelFormat::kBgr24},
-                      CodecCase{Codec::kHuffyuv, PixelFormat::kGray8},
-                      CodecCase{Codec::kHuffyuv, PixelFormat::kBgra32},
-                      CodecCase{Codec::kFfv1, PixelFormat::kBgr24},
-                      CodecCase{Codec::kFfv1, PixelFormat::kGray8}),
-    [](const ::testing::TestParamInfo<CodecCase>& p) {
-      return std::string(CodecName(p.param.codec)) + "_" + PixelFormatName(p.param.format);
-    });
+INSTANTIATE_TEST_SUITE_P(Codecs, RoundTrip,
+                         ::testing::Values(CodecCase{Codec::kRaw, PixelFormat::kBgr24},
+                                           CodecCase{Codec::kHuffyuv, PixelFormat::kBgr24},
+                                           CodecCase{Codec::kHuffyuv, PixelFormat::kGray8},
+                                           CodecCase{Codec::kHuffyuv, PixelFormat::kBgra32},
+                                           CodecCase{Codec::kFfv1, PixelFormat::kBgr24},
+                                           CodecCase{Codec::kFfv1, PixelFormat::kGray8}),
+                         [](const ::testing::TestParamInfo<CodecCase>& p) {
+                           return std::string(CodecName(p.param.codec)) + "_" +
+                                  PixelFormatName(p.param.format);
+                         });
 
 TEST(Recording, HuffyuvAt1280x720IsPixelIdentical) {
   const auto path = TempDir("hd") / "hd.afv";
@@ -91,8 +92,8 @@ TEST(Recording, HuffyuvAt1280x720IsPixelIdentical) {
   reader.Open();
   ASSERT_EQ(reader.FrameCount(), 3) << reader.end_message();
   for (int i : {2, 0, 1}) {
-    EXPECT_EQ(cv::norm(reader.ReadAt(i).image, TestFrame(1280, 720, PixelFormat::kBgr24, i, i).image,
-                       cv::NORM_INF),
+    EXPECT_EQ(cv::norm(reader.ReadAt(i).image,
+                       TestFrame(1280, 720, PixelFormat::kBgr24, i, i).image, cv::NORM_INF),
               0);
   }
 }
@@ -132,7 +133,8 @@ TEST(Recording, KilledRecorderLeavesEveryWrittenFrameReadable) {
   for (int64_t i = 0; i < reader.FrameCount(); ++i) {
     const Frame f = reader.ReadAt(i);
     EXPECT_EQ(f.sequence, i);
-    EXPECT_EQ(cv::norm(f.image, TestFrame(w, h, PixelFormat::kBgr24, i % 50, i).image, cv::NORM_INF), 0)
+    EXPECT_EQ(
+        cv::norm(f.image, TestFrame(w, h, PixelFormat::kBgr24, i % 50, i).image, cv::NORM_INF), 0)
         << "frame " << i;
   }
   // The reader says where the file ends; the frame log agrees with the video.
@@ -151,14 +153,17 @@ TEST(Recording, TruncatedFileKeepsTheCompleteFramesAndSaysWhereItEnds) {
   }
   const auto log = ReadFrameLog(Recorder::FrameLogPath(path));
   // Cut in the middle of frame 5's payload.
-  std::filesystem::resize_file(path, static_cast<uintmax_t>(log[5].byte_offset + 40 + log[5].payload_bytes / 2));
+  std::filesystem::resize_file(
+      path, static_cast<uintmax_t>(log[5].byte_offset + 40 + log[5].payload_bytes / 2));
   RecordingReader reader(path);
   reader.Open();
   EXPECT_TRUE(reader.truncated());
   EXPECT_EQ(reader.FrameCount(), 5);
   EXPECT_NE(reader.end_message().find("frame 5"), std::string::npos) << reader.end_message();
   EXPECT_NE(reader.end_message().find("cut.afv"), std::string::npos);
-  EXPECT_EQ(cv::norm(reader.ReadAt(4).image, TestFrame(64, 48, PixelFormat::kBgr24, 4, 4).image, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(reader.ReadAt(4).image, TestFrame(64, 48, PixelFormat::kBgr24, 4, 4).image,
+                     cv::NORM_INF),
+            0);
   try {
     reader.ReadAt(6);
     FAIL();
@@ -191,8 +196,12 @@ TEST(Recording, CorruptFrameIsAnErrorNamingFileAndFrameOthersStayReadable) {
     EXPECT_NE(m.find("bad.afv"), std::string::npos) << m;
     EXPECT_NE(m.find("frame 3"), std::string::npos) << m;
   }
-  EXPECT_EQ(cv::norm(reader.ReadAt(4).image, TestFrame(64, 48, PixelFormat::kBgr24, 4, 4).image, cv::NORM_INF), 0);
-  EXPECT_EQ(cv::norm(reader.ReadAt(2).image, TestFrame(64, 48, PixelFormat::kBgr24, 2, 2).image, cv::NORM_INF), 0);
+  EXPECT_EQ(cv::norm(reader.ReadAt(4).image, TestFrame(64, 48, PixelFormat::kBgr24, 4, 4).image,
+                     cv::NORM_INF),
+            0);
+  EXPECT_EQ(cv::norm(reader.ReadAt(2).image, TestFrame(64, 48, PixelFormat::kBgr24, 2, 2).image,
+                     cv::NORM_INF),
+            0);
 }
 
 TEST(Recording, BadInputsAreClearErrors) {
@@ -206,13 +215,15 @@ TEST(Recording, BadInputsAreClearErrors) {
     EXPECT_NE(std::string(e.what()).find("missing.afv"), std::string::npos);
   }
   {
-    std::ofstream(dir / "text.afv") << "this is not a recording, just some text of enough length for a header.\n";
+    std::ofstream(dir / "text.afv")
+        << "this is not a recording, just some text of enough length for a header.\n";
     RecordingReader r(dir / "text.afv");
     try {
       r.Open();
       FAIL();
     } catch (const CaptureError& e) {
-      EXPECT_NE(std::string(e.what()).find("not an Artiface recording"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("not an Artiface recording"), std::string::npos)
+          << e.what();
     }
   }
   // Unsupported pixel format, wrong size, decreasing sequence: errors naming the frame.

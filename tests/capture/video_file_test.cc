@@ -1,15 +1,13 @@
 #include "capture/video_file_source.h"
 
-#include <gtest/gtest.h>
-
 #include <fstream>
 
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
 #include "capture/image_sequence_source.h"
 #include "tests/capture/test_frames.h"
-
-#include <opencv2/imgcodecs.hpp>
 
 namespace artiface::capture {
 namespace {

@@ -1,10 +1,9 @@
 #include "synth/articulation.h"
 
-#include <gtest/gtest.h>
-
 #include <set>
 
 #include <Eigen/Geometry>
+#include <gtest/gtest.h>
 
 #include "synth/head_model.h"
 #include "util/error.h"
@@ -46,11 +45,11 @@ TEST(Measures, FollowTheGeometryDefinitions) {
 TEST(Measures, BehaveLikeSpeech) {
   const Measures a = MeasuresOf("a"), i = MeasuresOf("i"), u = MeasuresOf("u"),
                  apa = MeasuresOf("apa");
-  EXPECT_LT(a.jaw_hei, i.jaw_hei - 8);     // /a/ opens the jaw
+  EXPECT_LT(a.jaw_hei, i.jaw_hei - 8);  // /a/ opens the jaw
   EXPECT_GT(a.lip_hei, i.lip_hei);
-  EXPECT_GT(u.pro_top, i.pro_top + 5);     // /u/ protrudes
-  EXPECT_LT(u.lip_wid, i.lip_wid - 8);     // and narrows the lips
-  EXPECT_EQ(apa.lip_hei, 0.0);             // bilabial closure
+  EXPECT_GT(u.pro_top, i.pro_top + 5);  // /u/ protrudes
+  EXPECT_LT(u.lip_wid, i.lip_wid - 8);  // and narrows the lips
+  EXPECT_EQ(apa.lip_hei, 0.0);          // bilabial closure
   EXPECT_GT(i.lip_hei, 2.0);
   // Opening the jaw lowers the incisor monotonically.
   ArticulationParams p = NeutralParams();

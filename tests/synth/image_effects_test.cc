@@ -1,7 +1,6 @@
 #include "synth/image_effects.h"
 
 #include <gtest/gtest.h>
-
 #include <opencv2/imgproc.hpp>
 
 namespace artiface::synth {
@@ -29,8 +28,8 @@ TEST(DistortionWarp, MovesAnIdealDotToItsDistortedProjection) {
   const Eigen::Vector2d n(-0.4, 0.22);
   const cv::Point2d ideal(k.fx_px * n.x() + k.cx_px, k.fy_px * n.y() + k.cy_px);
   cv::Mat img(k.height_px, k.width_px, CV_32FC1, cv::Scalar(0));
-  cv::circle(img, cv::Point(cvRound(ideal.x * 16), cvRound(ideal.y * 16)), 4 * 16,
-             cv::Scalar(1), cv::FILLED, cv::LINE_AA, 4);
+  cv::circle(img, cv::Point(cvRound(ideal.x * 16), cvRound(ideal.y * 16)), 4 * 16, cv::Scalar(1),
+             cv::FILLED, cv::LINE_AA, 4);
   cv::Mat out;
   warp.Apply(img, out);
   const cv::Moments m = cv::moments(out);

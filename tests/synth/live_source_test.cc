@@ -10,7 +10,8 @@ namespace {
 TEST(SyntheticCamera, RecordsThroughTheRecorderWithDropsAndTruth) {
   SceneOptions o;
   o.seed = 4;
-  auto renderer = std::make_shared<const SceneRenderer>(DefaultRig(320, 180), DefaultBeadLayout(), o);
+  auto renderer =
+      std::make_shared<const SceneRenderer>(DefaultRig(320, 180), DefaultBeadLayout(), o);
   const auto session = GenerateSession({"a", "i"}, 5, 1);
   LiveSourceOptions lo;
   lo.fps = 50;

@@ -1,10 +1,9 @@
 #include "synth/scene.h"
 
-#include <gtest/gtest.h>
-
 #include <filesystem>
 #include <random>
 
+#include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include "synth/ground_truth.h"
@@ -123,7 +122,8 @@ TEST(DrawBead, SilhouetteCentreIsSubPixelExact) {
   EXPECT_LT(worst, 0.03);
   // With an oblique light the brightness centroid is biased toward the light (the highlight).
   cv::Mat img(40, 40, CV_8UC3, cv::Scalar(0, 0, 0));
-  DrawBead(img, {20, 20}, 3.5, cv::Vec3b(200, 200, 200), Eigen::Vector3d(-0.6, -0.5, -0.62).normalized(), 4);
+  DrawBead(img, {20, 20}, 3.5, cv::Vec3b(200, 200, 200),
+           Eigen::Vector3d(-0.6, -0.5, -0.62).normalized(), 4);
   cv::Mat grey;
   cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
   const cv::Moments m = cv::moments(grey);

@@ -37,8 +37,9 @@ TEST(SessionWriter, WritesVideoStationFilesAndConsistentTruth) {
   for (const auto& r : rows) {
     for (int v = 0; v < 2; ++v) {
       if (!r.projects[v]) continue;
-      worst = std::max(worst, (*calib::Project(rig, static_cast<calib::View>(v), r.world_mm) -
-                               r.image_px[v]).norm());
+      worst = std::max(
+          worst,
+          (*calib::Project(rig, static_cast<calib::View>(v), r.world_mm) - r.image_px[v]).norm());
     }
     if (r.name == "skin03") {
       EXPECT_EQ(r.lost, r.frame >= 5);
