@@ -1,6 +1,7 @@
 // The "must show" on rendered frames of the synthetic calibration sequence
 // (1280x720, sensor noise sigma 2 grey levels, a 15 cm face volume): detection, both models,
 // the noise floor, the mirror plane, 3D accuracy, and bad input.
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <map>
@@ -9,6 +10,9 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "calib/calib_io.h"
 #include "calib/calibrate.h"
@@ -235,6 +239,31 @@ TEST_F(JobTest, WritesCalibrationAndReport) {
   EXPECT_TRUE(std::filesystem::exists(dir_ / "calib_report" / "report.md"));
   EXPECT_TRUE(std::filesystem::exists(dir_ / "calib_report" / "residuals_profile.png"));
   EXPECT_GT(std::filesystem::file_size(dir_ / "calib_report" / "residuals_front.png"), 1000u);
+}
+
+TEST_F(JobTest, ReadsAVideo) {
+  // The same frames as a lossless HuffYUV video (BGR, as a camera records).
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(job_.images)) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  const std::filesystem::path video = dir_ / "calib.avi";
+  cv::VideoWriter writer(video.string(), cv::VideoWriter::fourcc('H', 'F', 'Y', 'U'), 25,
+                         cv::Size(1280, 720), true);
+  if (!writer.isOpened()) GTEST_SKIP() << "no HuffYUV encoder in this OpenCV build";
+  for (const auto& f : files) {
+    cv::Mat grey = cv::imread(f.string(), cv::IMREAD_GRAYSCALE), bgr;
+    cv::cvtColor(grey, bgr, cv::COLOR_GRAY2BGR);
+    writer.write(bgr);
+  }
+  writer.release();
+  CalibrateJob j = job_;
+  j.images.clear();
+  j.video = video;
+  std::ostringstream log;
+  const CalibrateJobResult r = RunCalibrateJob(j, log);
+  EXPECT_EQ(r.frames_read, static_cast<int>(files.size()));
+  EXPECT_LT(r.calibration.mirror.rms_px[0], 0.05);
+  EXPECT_TRUE(std::filesystem::exists(j.out));
 }
 
 TEST_F(JobTest, BadInputWritesNoCalibration) {
