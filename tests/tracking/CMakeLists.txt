@@ -1,0 +1,2 @@
+artiface_add_test(NAME tracking/beads SRCS beads_test.cc LINK Artiface::tracking Artiface::synth)
+artiface_add_test(NAME tracking/geometry SRCS geometry_test.cc LINK Artiface::tracking Artiface::synth)

@@ -1,0 +1,418 @@
+#include "tracking/beads.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Dense>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "util/error.h"
+
+namespace artiface::tracking {
+namespace {
+
+// An orthonormal basis of the plane orthogonal to the bead's colour direction.
+struct ChromaBasis {
+  Eigen::Vector3d e1, e2;
+};
+
+ChromaBasis BasisOrthogonalTo(const cv::Vec3d& colour) {
+  Eigen::Vector3d w(colour[0], colour[1], colour[2]);
+  ARTIFACE_CHECK(w.norm() > 1e-9);
+  w.normalize();
+  Eigen::Vector3d a = Eigen::Vector3d::UnitX();
+  if (std::abs(w.x()) > 0.6) a = Eigen::Vector3d::UnitY();
+  ChromaBasis b;
+  b.e1 = (a - a.dot(w) * w).normalized();
+  b.e2 = w.cross(b.e1);
+  return b;
+}
+
+// The search window around the prediction, or an empty rectangle if it leaves the region.
+cv::Rect SearchWindow(const cv::Mat& bgr, const BeadPrior& prior, double half_px) {
+  const int x0 = static_cast<int>(std::floor(prior.predicted_px.x() - half_px));
+  const int y0 = static_cast<int>(std::floor(prior.predicted_px.y() - half_px));
+  const int x1 = static_cast<int>(std::ceil(prior.predicted_px.x() + half_px));
+  const int y1 = static_cast<int>(std::ceil(prior.predicted_px.y() + half_px));
+  const cv::Rect w(x0, y0, x1 - x0 + 1, y1 - y0 + 1);
+  cv::Rect region = prior.region.area() > 0 ? prior.region : cv::Rect(0, 0, bgr.cols, bgr.rows);
+  region &= cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if ((w & region) != w) return {};
+  return w;
+}
+
+double Median(std::vector<double>& v) {
+  ARTIFACE_CHECK(!v.empty());
+  auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+double NormalCdf(double z) { return 0.5 * std::erfc(-z * M_SQRT1_2); }
+
+// The window's pixels projected on the chroma basis: two channels, row-major.
+struct ChromaPatch {
+  cv::Rect window;
+  std::vector<float> q1, q2;
+  float At1(int x, int y) const { return q1[static_cast<size_t>(y * window.width + x)]; }
+  float At2(int x, int y) const { return q2[static_cast<size_t>(y * window.width + x)]; }
+};
+
+ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const ChromaBasis& basis) {
+  ChromaPatch p;
+  p.window = window;
+  const size_t n = static_cast<size_t>(window.area());
+  p.q1.resize(n);
+  p.q2.resize(n);
+  const float a0 = static_cast<float>(basis.e1.x()), a1 = static_cast<float>(basis.e1.y()),
+              a2 = static_cast<float>(basis.e1.z());
+  const float b0 = static_cast<float>(basis.e2.x()), b1 = static_cast<float>(basis.e2.y()),
+              b2 = static_cast<float>(basis.e2.z());
+  for (int y = 0; y < window.height; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    float* o1 = p.q1.data() + static_cast<size_t>(y * window.width);
+    float* o2 = p.q2.data() + static_cast<size_t>(y * window.width);
+    for (int x = 0; x < window.width; ++x) {
+      const float c0 = row[3 * x], c1 = row[3 * x + 1], c2 = row[3 * x + 2];
+      o1[x] = a0 * c0 + a1 * c1 + a2 * c2;
+      o2[x] = b0 * c0 + b1 * c1 + b2 * c2;
+    }
+  }
+  return p;
+}
+
+}  // namespace
+
+const char* BeadStatusName(BeadStatus status) {
+  switch (status) {
+    case BeadStatus::kFound: return "found";
+    case BeadStatus::kOutside: return "outside";
+    case BeadStatus::kNoContrast: return "no-contrast";
+    case BeadStatus::kNotFound: return "not-found";
+    case BeadStatus::kBadFit: return "bad-fit";
+  }
+  return "?";
+}
+
+BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
+                            const BeadDetectorOptions& opt) {
+  ARTIFACE_CHECK(bgr.type() == CV_8UC3);
+  BeadMeasurement out;
+  const double r0 = prior.radius_px;
+  ARTIFACE_CHECK(r0 > 0.5);
+  const double ring_outer = r0 + opt.ring_gap_px + opt.ring_width_px;
+  const double half = opt.search_radius_px + ring_outer + 1;
+  const cv::Rect window = SearchWindow(bgr, prior, half);
+  if (window.area() == 0) {
+    out.status = BeadStatus::kOutside;
+    return out;
+  }
+  const ChromaBasis basis = BasisOrthogonalTo(prior.colour_bgr);
+  const ChromaPatch patch = ProjectPatch(bgr, window, basis);
+  const int w = window.width, h = window.height;
+  const Eigen::Vector2d pred = prior.predicted_px - Eigen::Vector2d(window.x, window.y);
+
+  // 1. Coarse: the colour distance of each pixel to the window border's median colour, and
+  // the integer centre maximising it over a disc of the expected radius.
+  std::vector<double> m[3];
+  for (int y = 0; y < h; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    for (int x = 0; x < w; ++x) {
+      if (x > 1 && y > 1 && x < w - 2 && y < h - 2) continue;
+      for (int k = 0; k < 3; ++k) m[k].push_back(row[3 * x + k]);
+    }
+  }
+  const double border_bgr[3] = {Median(m[0]), Median(m[1]), Median(m[2])};
+  std::vector<float> cover(static_cast<size_t>(w * h));
+  for (int y = 0; y < h; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    for (int x = 0; x < w; ++x) {
+      const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
+                   d2 = row[3 * x + 2] - border_bgr[2];
+      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+    }
+  }
+  const int ri = static_cast<int>(std::floor(r0));
+  std::vector<int> disc;  // offsets inside the disc of radius r0
+  for (int dy = -ri; dy <= ri; ++dy)
+    for (int dx = -ri; dx <= ri; ++dx)
+      if (dx * dx + dy * dy <= r0 * r0) disc.push_back(dy * w + dx);
+  double best = -1;
+  int best_x = 0, best_y = 0;
+  const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
+  const int px = static_cast<int>(std::lround(pred.x())), py = static_cast<int>(std::lround(pred.y()));
+  for (int cy = py - s_r; cy <= py + s_r; ++cy) {
+    for (int cx = px - s_r; cx <= px + s_r; ++cx) {
+      if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
+          opt.search_radius_px * opt.search_radius_px + 1)
+        continue;
+      if (cx - ri < 0 || cy - ri < 0 || cx + ri >= w || cy + ri >= h) continue;
+      double sum = 0;
+      const int base = cy * w + cx;
+      for (int off : disc) sum += cover[static_cast<size_t>(base + off)];
+      if (sum > best) {
+        best = sum;
+        best_x = cx;
+        best_y = cy;
+      }
+    }
+  }
+  if (best < opt.min_contrast_grey * static_cast<double>(disc.size())) {
+    out.status = BeadStatus::kNotFound;
+    return out;
+  }
+
+  // 2. Sub-pixel start: the coverage centroid near the coarse centre.
+  Eigen::Vector2d c(best_x, best_y);
+  {
+    double sw = 0, sx = 0, sy = 0;
+    const int rr = ri + 1;
+    for (int y = std::max(0, best_y - rr); y <= std::min(h - 1, best_y + rr); ++y)
+      for (int x = std::max(0, best_x - rr); x <= std::min(w - 1, best_x + rr); ++x) {
+        const double d2 = (x - best_x) * (x - best_x) + (y - best_y) * (y - best_y);
+        if (d2 > (r0 + 1) * (r0 + 1)) continue;
+        const double a = cover[static_cast<size_t>(y * w + x)];
+        sw += a;
+        sx += a * x;
+        sy += a * y;
+      }
+    if (sw > 0) c = Eigen::Vector2d(sx / sw, sy / sw);
+  }
+
+  // 3. The local background: a plane per channel (brightness along the bead's colour, and the
+  // two chroma channels) on the ring around the bead, with one pass of outlier rejection
+  // (neighbouring features, freckles).
+  const Eigen::Vector3d wdir = Eigen::Vector3d(prior.colour_bgr[0], prior.colour_bgr[1],
+                                               prior.colour_bgr[2]).normalized();
+  auto alpha_at = [&](int x, int y) {
+    const uchar* px_ptr = bgr.ptr<uchar>(window.y + y) + 3 * (window.x + x);
+    return wdir.x() * px_ptr[0] + wdir.y() * px_ptr[1] + wdir.z() * px_ptr[2];
+  };
+  const double ring_in = r0 + opt.ring_gap_px, ring_out = ring_in + opt.ring_width_px;
+  struct RingPixel {
+    double dx, dy;
+    Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
+  };
+  std::vector<RingPixel> ring;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double dx = x - c.x(), dy = y - c.y();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
+      ring.push_back({dx, dy, Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
+    }
+  if (ring.size() < 12) {
+    out.status = BeadStatus::kOutside;
+    return out;
+  }
+  Eigen::Matrix3d plane = Eigen::Matrix3d::Zero();  // column k: channel k = (gx, gy, value)
+  std::vector<char> use(ring.size(), 1);
+  for (int pass = 0; pass < 2; ++pass) {
+    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+    Eigen::Matrix3d atb = Eigen::Matrix3d::Zero();
+    for (size_t i = 0; i < ring.size(); ++i) {
+      if (!use[i]) continue;
+      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      ata += a * a.transpose();
+      atb += a * ring[i].q.transpose();
+    }
+    plane = ata.ldlt().solve(atb);
+    if (pass == 1) break;
+    std::vector<double> res(ring.size());
+    for (size_t i = 0; i < ring.size(); ++i) {
+      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      res[i] = (ring[i].q - plane.transpose() * a).norm();
+    }
+    std::vector<double> tmp = res;
+    const double limit = std::max(6.0, 3.0 * 1.4826 * Median(tmp));
+    size_t kept = 0;
+    for (size_t i = 0; i < ring.size(); ++i) kept += (use[i] = res[i] <= limit);
+    if (kept < 12) break;
+  }
+  const Eigen::Vector2d c_start = c;
+
+  // 4. The edge band: per pixel, its chroma along the local background's chroma, which is
+  // (1 - A) kb |B_chroma(x)| for the blurred disc A = Phi((r - |x - c|) / sigma).
+  struct EdgePixel {
+    double x, y, s_chroma, chroma_level;
+  };
+  std::vector<EdgePixel> band;
+  const double band_in = std::max(0.0, r0 - 1.6), band_out = r0 + opt.ring_gap_px;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const double dx = x - c.x(), dy = y - c.y();
+      const double d2 = dx * dx + dy * dy;
+      if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
+      const Eigen::Vector3d a(dx, dy, 1);
+      const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
+      const double level = chroma_bg.norm();
+      const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
+      band.push_back({static_cast<double>(x), static_cast<double>(y),
+                      level > 1e-6 ? q.dot(chroma_bg) / level : 0.0, level});
+    }
+  const Eigen::Vector3d bg_c = plane.row(2).transpose();
+  out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
+  if (out.contrast_grey < opt.min_contrast_grey) {
+    out.status = BeadStatus::kNoContrast;
+    return out;
+  }
+  // Gauss-Newton on (cx, cy, r, kb), chroma channel only: the bead has no chroma whatever its
+  // shading, so this edge is unbiased.
+  const double inv_sigma = 1.0 / opt.edge_sigma_px;
+  double r = r0, kb = 1, rms = 0;
+  bool ok = true;
+  for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
+    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
+    double ss = 0;
+    for (const EdgePixel& e : band) {
+      const double dx = e.x - c.x(), dy = e.y - c.y();
+      const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+      const double z = (r - d) * inv_sigma;
+      const double a = NormalCdf(z);
+      const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
+      const double res = e.s_chroma - (1 - a) * kb * e.chroma_level;
+      const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
+      const Eigen::Vector4d j(g * dx / d, g * dy / d, g, (1 - a) * e.chroma_level);
+      jtj += j * j.transpose();
+      jtr += j * res;
+      ss += res * res;
+    }
+    rms = std::sqrt(ss / static_cast<double>(band.size())) / std::max(1.0, out.contrast_grey);
+    const Eigen::Vector4d step = jtj.ldlt().solve(jtr);
+    if (!step.allFinite()) {
+      ok = false;
+      break;
+    }
+    c += step.head<2>();
+    r += step(2);
+    kb += step(3);
+    if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
+      ok = false;
+      break;
+    }
+    if (step.head<3>().norm() < 1e-4) break;
+  }
+  out.centre_px = c + Eigen::Vector2d(window.x, window.y);
+  out.radius_px = r;
+  out.rms_residual = rms;
+  if (!ok || r < opt.min_radius_ratio * r0 || r > opt.max_radius_ratio * r0 ||
+      rms > opt.max_rms_residual || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
+    out.status = BeadStatus::kBadFit;
+    return out;
+  }
+  out.status = BeadStatus::kFound;
+  return out;
+}
+
+namespace {
+
+// The ROI's grey image (mean of the channels) as float, and the median of its border.
+cv::Mat GreyPatch(const cv::Mat& bgr, const cv::Rect& window, double* border_median) {
+  cv::Mat grey(window.height, window.width, CV_32F);
+  std::vector<double> border;
+  for (int y = 0; y < window.height; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    float* o = grey.ptr<float>(y);
+    for (int x = 0; x < window.width; ++x) {
+      o[x] = (static_cast<float>(row[3 * x]) + row[3 * x + 1] + row[3 * x + 2]) / 3.0f;
+      if (x < 2 || y < 2 || x >= window.width - 2 || y >= window.height - 2) border.push_back(o[x]);
+    }
+  }
+  *border_median = Median(border);
+  return grey;
+}
+
+}  // namespace
+
+std::optional<Eigen::Vector2d> ThresholdMomentsCentroid(const cv::Mat& bgr, const BeadPrior& prior,
+                                                        const BeadDetectorOptions& opt) {
+  const double half = opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
+  const cv::Rect window = SearchWindow(bgr, prior, half);
+  if (window.area() == 0) return std::nullopt;
+  double bg = 0;
+  const cv::Mat grey = GreyPatch(bgr, window, &bg);
+  const Eigen::Vector2d pred = prior.predicted_px - Eigen::Vector2d(window.x, window.y);
+  // The brightest pixel within the search radius seeds the blob.
+  int sx = -1, sy = -1;
+  float peak = -1;
+  for (int y = 0; y < grey.rows; ++y)
+    for (int x = 0; x < grey.cols; ++x) {
+      if (std::hypot(x - pred.x(), y - pred.y()) > opt.search_radius_px + prior.radius_px) continue;
+      if (grey.at<float>(y, x) > peak) {
+        peak = grey.at<float>(y, x);
+        sx = x;
+        sy = y;
+      }
+    }
+  if (sx < 0 || peak - bg < 10) return std::nullopt;
+  const float threshold = static_cast<float>(bg + 0.5 * (peak - bg));
+  // 4-connected flood fill of the pixels above the threshold.
+  cv::Mat seen(grey.size(), CV_8U, cv::Scalar(0));
+  std::vector<cv::Point> stack{{sx, sy}};
+  seen.at<uchar>(sy, sx) = 1;
+  double m0 = 0, mx = 0, my = 0;
+  while (!stack.empty()) {
+    const cv::Point p = stack.back();
+    stack.pop_back();
+    const double wgt = grey.at<float>(p.y, p.x) - bg;
+    m0 += wgt;
+    mx += wgt * p.x;
+    my += wgt * p.y;
+    const cv::Point nb[4] = {{p.x + 1, p.y}, {p.x - 1, p.y}, {p.x, p.y + 1}, {p.x, p.y - 1}};
+    for (const cv::Point& q : nb) {
+      if (q.x < 0 || q.y < 0 || q.x >= grey.cols || q.y >= grey.rows) continue;
+      if (seen.at<uchar>(q.y, q.x) || grey.at<float>(q.y, q.x) <= threshold) continue;
+      seen.at<uchar>(q.y, q.x) = 1;
+      stack.push_back(q);
+    }
+  }
+  if (m0 <= 0) return std::nullopt;
+  return Eigen::Vector2d(mx / m0 + window.x, my / m0 + window.y);
+}
+
+std::optional<Eigen::Vector2d> SimpleBlobCentroid(const cv::Mat& bgr, const BeadPrior& prior,
+                                                  const BeadDetectorOptions& opt) {
+  const double half = opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
+  const cv::Rect window = SearchWindow(bgr, prior, half);
+  if (window.area() == 0) return std::nullopt;
+  double bg = 0;
+  cv::Mat grey = GreyPatch(bgr, window, &bg);
+  double lo = 0, hi = 0;
+  cv::minMaxLoc(grey, &lo, &hi);
+  if (hi - bg < 10) return std::nullopt;
+  cv::Mat grey8;
+  grey.convertTo(grey8, CV_8U);
+  cv::SimpleBlobDetector::Params params;
+  params.filterByColor = true;
+  params.blobColor = 255;
+  params.minThreshold = static_cast<float>(bg + 0.3 * (hi - bg));
+  params.maxThreshold = static_cast<float>(bg + 0.7 * (hi - bg));
+  params.thresholdStep = static_cast<float>(std::max(1.0, 0.1 * (hi - bg)));
+  params.minRepeatability = 2;
+  params.filterByArea = true;
+  params.minArea = 3;
+  params.maxArea = 4.0f * static_cast<float>(prior.radius_px * prior.radius_px * 3.15);
+  params.filterByCircularity = false;
+  params.filterByConvexity = false;
+  params.filterByInertia = false;
+  params.minDistBetweenBlobs = 2;
+  const cv::Ptr<cv::SimpleBlobDetector> detector = cv::SimpleBlobDetector::create(params);
+  std::vector<cv::KeyPoint> keypoints;
+  detector->detect(grey8, keypoints);
+  const Eigen::Vector2d pred = prior.predicted_px - Eigen::Vector2d(window.x, window.y);
+  std::optional<Eigen::Vector2d> best;
+  double best_d = opt.search_radius_px + prior.radius_px;
+  for (const cv::KeyPoint& k : keypoints) {
+    const double d = std::hypot(k.pt.x - pred.x(), k.pt.y - pred.y());
+    if (d < best_d) {
+      best_d = d;
+      best = Eigen::Vector2d(k.pt.x + window.x, k.pt.y + window.y);
+    }
+  }
+  return best;
+}
+
+}  // namespace artiface::tracking

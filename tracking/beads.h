@@ -1,0 +1,81 @@
+// Sub-pixel bead measurement in a small region of interest around a predicted position.
+//
+// A bead is a lit sphere: its shading moves the brightness centroid toward the light, while
+// its silhouette (outline) is centred on the projection of the bead's centre. The measure
+// therefore fits the silhouette, in a colour channel in which the bead vanishes whatever its
+// shading: the component of each pixel orthogonal to the bead's colour direction in BGR space
+// (`shade * colour` has no such component). In that channel a pixel is
+// (1 - coverage) * background, so with a local background model (a plane per channel fitted
+// on a ring around the bead) the background fraction is known per pixel, and a blurred-disc
+// model of the coverage (centre, radius, background and foreground levels) is fitted by
+// Gauss-Newton to the pixels of the edge band. The skin texture and the lighting scale the
+// background but not the bead, which the per-pixel background fraction absorbs.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+namespace artiface::tracking {
+
+struct BeadDetectorOptions {
+  /// How far (px) the bead may lie from the prediction.
+  double search_radius_px = 4.0;
+  /// Edge spread (px) of the blurred-disc model: optical blur and pixel footprint.
+  double edge_sigma_px = 0.7;
+  /// Background ring: from radius + ring_gap_px to radius + ring_gap_px + ring_width_px.
+  double ring_gap_px = 1.6;
+  double ring_width_px = 2.4;
+  /// Minimum contrast (grey levels) of the background against the bead in the chroma
+  /// channel; below it the bead cannot be seen against its surroundings.
+  double min_contrast_grey = 6.0;
+  /// Accepted fitted radius, as a fraction of the expected radius.
+  double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
+  /// Maximum RMS residual of the fit, as a fraction of the background level.
+  double max_rms_residual = 0.2;
+  int gauss_newton_iterations = 6;
+};
+
+/// What is known of a bead before measuring it.
+struct BeadPrior {
+  Eigen::Vector2d predicted_px = Eigen::Vector2d::Zero();
+  double radius_px = 3.0;                   // expected silhouette radius
+  cv::Vec3d colour_bgr{235, 235, 240};      // the bead's colour (its direction matters)
+  cv::Rect region;                          // the view's region; the ROI stays inside it
+};
+
+enum class BeadStatus {
+  kFound = 0,
+  kOutside,       // the search window leaves the view region
+  kNoContrast,    // the surroundings have the bead's colour (occluder, dark background)
+  kNotFound,      // no bead-like blob near the prediction
+  kBadFit,        // the fit diverged, or its radius or residual is implausible
+};
+const char* BeadStatusName(BeadStatus status);
+
+struct BeadMeasurement {
+  BeadStatus status = BeadStatus::kNotFound;
+  Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
+  double radius_px = 0;
+  double contrast_grey = 0;      // background chroma magnitude around the bead
+  double rms_residual = 0;       // of the fit, as a fraction of the background level
+  bool found() const { return status == BeadStatus::kFound; }
+};
+
+/// Measures one bead in `bgr` (CV_8UC3) near `prior.predicted_px`.
+BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
+                            const BeadDetectorOptions& options = {});
+
+/// Baselines for comparison (benchmarks and tests), in the same ROI as MeasureBead:
+/// thresholding at mid-level above the ROI border's median grey, then intensity-weighted
+/// moments of the connected component nearest the prediction.
+std::optional<Eigen::Vector2d> ThresholdMomentsCentroid(const cv::Mat& bgr, const BeadPrior& prior,
+                                                        const BeadDetectorOptions& options = {});
+/// cv::SimpleBlobDetector (bright blobs, a narrow threshold band) on the ROI's grey image;
+/// the keypoint nearest the prediction.
+std::optional<Eigen::Vector2d> SimpleBlobCentroid(const cv::Mat& bgr, const BeadPrior& prior,
+                                                  const BeadDetectorOptions& options = {});
+
+}  // namespace artiface::tracking

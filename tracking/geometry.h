@@ -1,0 +1,69 @@
+// Per-frame 3D: triangulation of every marker seen in both views, the head frame from the
+// three references (least-squares rigid fit onto their layout positions), the jaw (splint)
+// pose, the lower-incisor tip and the jaw measures, all in the head frame (docs/geometry.md).
+#pragma once
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calib/camera.h"
+#include "calib/view_camera.h"
+#include "tracking/layout.h"
+
+namespace artiface::tracking {
+
+/// The least-squares rigid transform (rotation with det +1, no scale) mapping `from` onto
+/// `to` (Kabsch), with its residuals. Needs at least 3 non-collinear pairs.
+struct RigidFit {
+  calib::Rigid3 to_from_from;
+  double rms_residual_mm = 0;
+  double max_residual_mm = 0;
+  bool valid = false;  // false: fewer than 3 points or (nearly) collinear
+};
+RigidFit FitRigid(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to);
+
+/// One marker's images in a frame (nothing where it was not measured).
+struct MarkerImages {
+  std::array<std::optional<Eigen::Vector2d>, 2> image_px;
+};
+
+struct MarkerPoint {
+  bool valid = false;  // seen in both views and triangulated
+  Eigen::Vector3d world_mm = Eigen::Vector3d::Zero();
+  Eigen::Vector3d head_mm = Eigen::Vector3d::Zero();  // valid when the head frame is
+  double residual_px = 0;                              // RMS reprojection residual
+  double uncertainty_mm = 0;
+};
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+struct FrameGeometry {
+  std::vector<MarkerPoint> markers;  // as the layout's markers
+  bool head_valid = false;
+  calib::Rigid3 world_from_head;
+  double head_fit_rms_mm = kNaN;
+  bool jaw_valid = false;
+  calib::Rigid3 head_from_splint;
+  double jaw_fit_rms_mm = kNaN;
+  Eigen::Vector3d incisor_head_mm = Eigen::Vector3d::Constant(kNaN);
+  double jaw_hei_mm = kNaN, jaw_adv_mm = kNaN;
+};
+
+struct GeometryOptions {
+  double pixel_sigma_px = 0.05;      // image noise for the triangulation covariance
+  double max_residual_px = 1.0;      // a larger reprojection residual rejects the point
+};
+
+/// Triangulates the markers (`images` indexed like `layout.markers`), fits the head frame
+/// from the references and the splint pose, and gives the incisor and JawHei/JawAdv.
+FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
+                                   const TrackingLayout& layout,
+                                   const std::vector<MarkerImages>& images,
+                                   const GeometryOptions& options = {});
+
+}  // namespace artiface::tracking

@@ -1,0 +1,107 @@
+// The per-frame tracking pipeline for the markers (skin beads, references, splint): a
+// prediction per marker and view (constant velocity in the image once locked on; the 3D
+// position through the last head pose at a cold start or after a loss), the sub-pixel
+// bead measure in a small window around it, the removal of duplicate claims on one bead,
+// the epipolar check through the triangulation residual, then the 3D geometry (head frame,
+// jaw, incisor, JawHei and JawAdv) and a quality record. A marker that is not measured is
+// flagged, never guessed; it is searched for again at its 3D prediction in the next frames.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "calib/camera.h"
+#include "calib/view_camera.h"
+#include "tracking/beads.h"
+#include "tracking/geometry.h"
+#include "tracking/layout.h"
+
+namespace artiface::tracking {
+
+struct TrackerOptions {
+  BeadDetectorOptions bead;
+  GeometryOptions geometry;
+  /// Search radius (px) when the marker is predicted from its 3D position (cold start,
+  /// after a loss) rather than from its own image track.
+  double reacquire_radius_px = 6.0;
+  /// Two markers whose measured centres lie closer than this fraction of the bead radius
+  /// claim the same bead: the one farther from its prediction is dropped as ambiguous.
+  double duplicate_fraction = 1.0;
+};
+
+/// Why a marker has no 3D position in a frame, or a doubt about it.
+struct MarkerFlags {
+  std::array<BeadStatus, 2> detection{BeadStatus::kNotFound, BeadStatus::kNotFound};
+  std::array<bool, 2> predicted{false, false};  // a prediction existed (projects in the view)
+  std::array<bool, 2> ambiguous{false, false};  // dropped: another marker claimed the bead
+  bool inconsistent = false;  // found in both views but the rays do not meet (epipolar)
+  bool missing() const;       // no 3D position this frame
+  /// Not measured in `view` (hidden, lost, outside, ambiguous, inconsistent).
+  bool MissingIn(int view) const;
+};
+
+struct FrameQuality {
+  int markers = 0;
+  int missing = 0;       // markers without a 3D position
+  int ambiguous = 0;     // markers with a dropped duplicate claim
+  int inconsistent = 0;  // markers rejected by the epipolar check
+  double rms_triangulation_residual_px = kNaN;
+  double max_triangulation_residual_px = kNaN;
+  double head_fit_rms_mm = kNaN;
+  double jaw_fit_rms_mm = kNaN;
+  bool head_valid = false;  // false: no face / references lost (the frame is not measured)
+  bool jaw_valid = false;
+  bool cold = false;        // predicted from 3D (cold start or after a loss) for some marker
+};
+
+struct TrackedFrame {
+  int64_t frame = 0;
+  std::vector<std::array<BeadMeasurement, 2>> beads;  // as the layout's markers
+  std::vector<MarkerFlags> flags;
+  FrameGeometry geometry;
+  FrameQuality quality;
+};
+
+class Tracker {
+ public:
+  /// `regions`: the front and profile view rectangles of the image. `initial_world_from_head`:
+  /// the head pose used to project the layout at the cold start (the rest pose, or a pose
+  /// from a few clicks).
+  Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 2> regions,
+          TrackingLayout layout, const calib::Rigid3& initial_world_from_head,
+          TrackerOptions options = {});
+
+  /// Tracks one BGR frame (CV_8UC3, the cameras' size). Throws InputError naming the frame
+  /// if the image has the wrong type or size.
+  TrackedFrame Track(int64_t frame, const cv::Mat& bgr);
+
+  const TrackingLayout& layout() const { return layout_; }
+
+ private:
+  struct ViewTrack {
+    std::optional<Eigen::Vector2d> last_px, previous_px;  // the last two measures, if consecutive
+    double radius_px = 0;
+  };
+  struct MarkerTrack {
+    std::array<ViewTrack, 2> views;
+    std::optional<Eigen::Vector3d> head_mm;  // last measured position in the head frame
+  };
+
+  std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+
+  std::array<calib::ViewCamera, 2> cameras_;
+  std::array<cv::Rect, 2> regions_;
+  TrackingLayout layout_;
+  TrackerOptions options_;
+  std::vector<MarkerTrack> tracks_;
+  calib::Rigid3 world_from_head_;      // last valid (or initial)
+  std::optional<calib::Rigid3> head_from_splint_;
+};
+
+}  // namespace artiface::tracking
