@@ -1,4 +1,4 @@
-foreach(module IN ITEMS model formats report synth calib capture tracking session pipeline)
+foreach(module IN ITEMS model formats report synth calib capture tracking session pipeline gui)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${module}/CMakeLists.txt AND TARGET artiface_${module})
     add_subdirectory(${module})
   endif()

@@ -2,9 +2,10 @@
 find_package(Qt6 6.4 REQUIRED COMPONENTS Widgets Concurrent)
 set(CMAKE_AUTOMOC ON)
 artiface_add_library(NAME gui
-  SRCS face_view.cc model_page.cc main_window.cc
-       face_view.h model_page.h main_window.h
-  PUBLIC_LINK Qt6::Widgets Qt6::Concurrent Artiface::model Artiface::formats Artiface::report)
+  SRCS face_view.cc model_page.cc label_page.cc main_window.cc
+       face_view.h model_page.h label_page.h main_window.h
+  PUBLIC_LINK Qt6::Widgets Qt6::Concurrent Artiface::model Artiface::formats Artiface::report
+              Artiface::session Artiface::capture Artiface::calib)
 # Qt's signals/emit keywords clash with glib (Aravis) and libcamera.
 target_compile_definitions(artiface_gui PUBLIC QT_NO_KEYWORDS)
 add_executable(artiface-studio main.cc)

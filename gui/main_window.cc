@@ -6,6 +6,7 @@
 #include <QStatusBar>
 #include <QTabWidget>
 
+#include "gui/label_page.h"
 #include "gui/model_page.h"
 
 namespace artiface::gui {
@@ -32,9 +33,8 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent) {
   tabs_->addTab(NotYet(tr("Calibrate: not available yet"),
                        tr("Use <code>artiface calibrate</code> on the command line meanwhile.")),
                 tr("Calibrate"));
-  tabs_->addTab(NotYet(tr("Label and validate: not available yet"),
-                       tr("The frame browser needs the tracking and the session pipeline, which are not built yet.")),
-                tr("Label and validate"));
+  label_page_ = new LabelPage;
+  tabs_->addTab(label_page_, tr("Label and validate"));
   model_page_ = new ModelPage;
   tabs_->addTab(model_page_, tr("Model"));
   setCentralWidget(tabs_);

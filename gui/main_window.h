@@ -7,6 +7,7 @@ class QTabWidget;
 
 namespace artiface::gui {
 
+class LabelPage;
 class ModelPage;
 
 class MainWindow : public QMainWindow {
@@ -15,6 +16,7 @@ class MainWindow : public QMainWindow {
  public:
   explicit MainWindow(QWidget* parent = nullptr);
   ModelPage* model_page() const { return model_page_; }
+  LabelPage* label_page() const { return label_page_; }
   QTabWidget* tabs() const { return tabs_; }
 
  protected:
@@ -23,6 +25,7 @@ class MainWindow : public QMainWindow {
  private:
   QTabWidget* tabs_;
   ModelPage* model_page_;
+  LabelPage* label_page_;
 };
 
 }  // namespace artiface::gui

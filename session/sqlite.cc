@@ -94,6 +94,11 @@ Statement& Statement::Bind(int i, std::string_view v) {
   return *this;
 }
 Statement& Statement::BindBlob(int i, const void* data, size_t size) {
+  // An empty blob with a null pointer would bind NULL: bind a zero-length blob instead.
+  if (size == 0 || data == nullptr) {
+    Check(db_, sqlite3_bind_zeroblob(stmt_, i, 0), sql_);
+    return *this;
+  }
   Check(db_, sqlite3_bind_blob(stmt_, i, data, static_cast<int>(size), SQLITE_TRANSIENT), sql_);
   return *this;
 }
