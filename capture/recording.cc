@@ -1,5 +1,6 @@
 #include "capture/recording.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <chrono>
 #include <cstring>
@@ -329,6 +330,17 @@ Frame RecordingReader::ReadAt(int64_t index) {
                        (truncated_ ? "; " + end_message_ : "") + ")");
   }
   const Entry& e = index_[static_cast<size_t>(index)];
+  for (size_t c = 0; c < cache_.size(); ++c) {
+    if (cache_[c].first != index) continue;
+    Frame hit;
+    hit.sequence = e.sequence;
+    hit.timestamp_ns = e.timestamp_ns;
+    hit.format = format_;
+    hit.image = cache_[c].second.clone();
+    std::rotate(cache_.begin() + static_cast<ptrdiff_t>(c),
+                cache_.begin() + static_cast<ptrdiff_t>(c) + 1, cache_.end());
+    return hit;
+  }
   const std::string where = Describe() + ": frame " + std::to_string(index) + " (sequence " +
                             std::to_string(e.sequence) + ")";
   buffer_.resize(e.size);
@@ -345,7 +357,16 @@ Frame RecordingReader::ReadAt(int64_t index) {
   } catch (const CaptureError& err) {
     throw CaptureError(where + ": " + err.what());
   }
+  if (cache_frames_ > 0) {
+    if (static_cast<int>(cache_.size()) >= cache_frames_) cache_.erase(cache_.begin());
+    cache_.emplace_back(index, f.image.clone());
+  }
   return f;
+}
+
+void RecordingReader::set_cache_frames(int frames) {
+  cache_frames_ = std::max(0, frames);
+  while (static_cast<int>(cache_.size()) > cache_frames_) cache_.erase(cache_.begin());
 }
 
 bool RecordingReader::Read(Frame& frame) {

@@ -100,6 +100,10 @@ class RecordingReader : public SeekableFrameSource {
   /// killed); end_message() then says where the readable part ends.
   bool truncated() const { return truncated_; }
   const std::string& end_message() const { return end_message_; }
+  /// Keeps the last `frames` decoded frames (default 8): revisiting one while labelling costs
+  /// a copy instead of a decode. 0 disables the cache.
+  void set_cache_frames(int frames);
+
   /// Sequence number and timestamp of frame `index` without decoding it.
   int64_t SequenceAt(int64_t index) const { return index_.at(static_cast<size_t>(index)).sequence; }
   int64_t TimestampAt(int64_t index) const {
@@ -122,6 +126,8 @@ class RecordingReader : public SeekableFrameSource {
   std::unique_ptr<LosslessDecoder> decoder_;
   std::vector<uint8_t> buffer_;
   int64_t position_ = 0;
+  int cache_frames_ = 8;
+  std::vector<std::pair<int64_t, cv::Mat>> cache_;  // most recent last
   bool truncated_ = false;
   std::string end_message_;
 };

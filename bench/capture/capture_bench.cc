@@ -102,6 +102,7 @@ void BM_RecordingRandomAccess(benchmark::State& state) {
   const auto codec = static_cast<Codec>(state.range(0));
   const auto path = MakeRecording(codec, 120);
   RecordingReader reader(path);
+  reader.set_cache_frames(0);  // measure decoding, not the cache
   const auto t_open = std::chrono::steady_clock::now();
   reader.Open();
   const double open_ms =

@@ -268,3 +268,33 @@ TEST(Crc32, MatchesTheStandardCheckValue) {
 
 }  // namespace
 }  // namespace artiface::capture
+
+namespace artiface::capture {
+namespace {
+
+TEST(Recording, CachedFramesAreTheRightOnes) {
+  const auto path = testing::TempDir("cache") / "c.afv";
+  {
+    Recorder rec(path, 64, 48, PixelFormat::kBgr24);
+    for (int i = 0; i < 12; ++i)
+      rec.Write(testing::TestFrame(64, 48, PixelFormat::kBgr24, i, i * 2));
+  }
+  RecordingReader r(path);
+  r.Open();
+  r.set_cache_frames(3);
+  for (int64_t i : {1, 5, 1, 7, 9, 1, 5, 11, 5, 0, 0}) {
+    Frame f = r.ReadAt(i);
+    EXPECT_EQ(f.sequence, 2 * i);
+    EXPECT_EQ(cv::norm(f.image, testing::TestFrame(64, 48, PixelFormat::kBgr24, i, 0).image,
+                       cv::NORM_INF),
+              0)
+        << i;
+    f.image.setTo(cv::Scalar(0, 0, 0));  // the caller's copy: must not alter the cache
+  }
+  EXPECT_EQ(cv::norm(r.ReadAt(0).image, testing::TestFrame(64, 48, PixelFormat::kBgr24, 0, 0).image,
+                     cv::NORM_INF),
+            0);
+}
+
+}  // namespace
+}  // namespace artiface::capture
