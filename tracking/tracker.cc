@@ -23,6 +23,21 @@ Tracker::Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 
       tracks_(layout_.markers.size()),
       world_from_head_(initial_world_from_head) {}
 
+void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
+  if (images.size() != layout_.markers.size()) {
+    throw InputError("initial labelling: " + std::to_string(images.size()) + " markers given, the layout has " +
+                     std::to_string(layout_.markers.size()));
+  }
+  for (size_t i = 0; i < images.size(); ++i)
+    for (size_t v = 0; v < 2; ++v) {
+      ViewTrack& vt = tracks_[i].views[v];
+      vt = ViewTrack{};
+      if (!images[i].image_px[v]) continue;
+      vt.seen_px = images[i].image_px[v];
+      vt.frames_missed = 1;
+    }
+}
+
 std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
   const MarkerSpec& m = layout_.markers[i];
   Eigen::Vector3d head;
@@ -69,6 +84,22 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         prior.predicted_px = vt.previous_px ? Eigen::Vector2d(2 * *vt.last_px - *vt.previous_px)
                                             : *vt.last_px;
         prior.radius_px = vt.radius_px;
+      } else if (vt.seen_px) {
+        // Missed recently (hidden, or a labelling click): search around the last sighting,
+        // wider with every missed frame.
+        prior.predicted_px = *vt.seen_px;
+        if (vt.radius_px > 0) {
+          prior.radius_px = vt.radius_px;
+        } else {
+          if (!world) world = PredictWorld(i);
+          const Eigen::Vector3d cam =
+              cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous();
+          if (cam.z() <= 0) continue;
+          prior.radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
+                            layout_.bead_diameter_mm / cam.z();
+        }
+        bead_options.search_radius_px =
+            std::min(options_.reacquire_radius_px, options_.bead.search_radius_px + vt.frames_missed);
       } else {
         if (!world) world = PredictWorld(i);
         const auto px = cameras_[static_cast<size_t>(v)].Project(*world);
@@ -146,10 +177,13 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (images[i].image_px[v] && !f.inconsistent) {
         vt.previous_px = vt.last_px;
         vt.last_px = images[i].image_px[v];
+        vt.seen_px = vt.last_px;
+        vt.frames_missed = 0;
         vt.radius_px = out.beads[i][v].radius_px;
       } else {
         vt.last_px.reset();
         vt.previous_px.reset();
+        ++vt.frames_missed;
       }
     }
     if (p.valid && out.geometry.head_valid) t.head_mm = p.head_mm;

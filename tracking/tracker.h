@@ -77,6 +77,11 @@ class Tracker {
           TrackingLayout layout, const calib::Rigid3& initial_world_from_head,
           TrackerOptions options = {});
 
+  /// The initial labelling from clicks (or a labelled reference frame): each marker's
+  /// approximate image per view (within the reacquire radius). Without it, the cold start
+  /// projects the layout at the initial head pose.
+  void SetInitialImages(const std::vector<MarkerImages>& images);
+
   /// Tracks one BGR frame (CV_8UC3, the cameras' size). Throws InputError naming the frame
   /// if the image has the wrong type or size.
   TrackedFrame Track(int64_t frame, const cv::Mat& bgr);
@@ -86,6 +91,8 @@ class Tracker {
  private:
   struct ViewTrack {
     std::optional<Eigen::Vector2d> last_px, previous_px;  // the last two measures, if consecutive
+    std::optional<Eigen::Vector2d> seen_px;  // the last measure, however old
+    int frames_missed = 0;                   // since seen_px
     double radius_px = 0;
   };
   struct MarkerTrack {

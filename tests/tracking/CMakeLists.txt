@@ -1,2 +1,3 @@
 artiface_add_test(NAME tracking/beads SRCS beads_test.cc LINK Artiface::tracking Artiface::synth)
 artiface_add_test(NAME tracking/geometry SRCS geometry_test.cc LINK Artiface::tracking Artiface::synth)
+artiface_add_test(NAME tracking/tracker SRCS tracker_test.cc LINK Artiface::tracking Artiface::synth)
