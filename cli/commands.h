@@ -10,6 +10,9 @@ void RegisterModelCommands(CLI::App& app);
 void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterSessionCommands(CLI::App& app);
+void RegisterCalibCommands(CLI::App& app);
+/// Adds `synth calibration` under the existing `synth` subcommand.
+void RegisterSynthCalibrationCommand(CLI::App& synth_subcommand);
 
 /// Exit codes shared by every subcommand.
 enum ExitCode : int {

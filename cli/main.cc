@@ -12,6 +12,8 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "artiface 0.1.0");
   artiface::cli::RegisterSynthCommands(app);
+  artiface::cli::RegisterSynthCalibrationCommand(*app.get_subcommand("synth"));
+  artiface::cli::RegisterCalibCommands(app);
   artiface::cli::RegisterSessionCommands(app);
   artiface::cli::RegisterModelCommands(app);
   artiface::cli::RegisterDemoCommand(app);
