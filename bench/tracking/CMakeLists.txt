@@ -1,0 +1,2 @@
+artiface_add_bench(NAME tracking SRCS tracking_bench.cc LINK Artiface::tracking Artiface::synth)
+set_target_properties(bench_tracking PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

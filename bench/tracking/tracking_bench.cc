@@ -1,0 +1,153 @@
+// Tracking speed at 1280x720 on one core, both views, all 38 markers: the tracker locked on,
+// the tracker from a cold start (a new tracker per frame), and one bead measure beside the
+// two baselines; each as a multiple of a frame memcpy measured in the same run. Frames are
+// rendered once before timing (decoding is not included).
+#include <chrono>
+#include <cstring>
+#include <map>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+#include <opencv2/core.hpp>
+
+#include "calib/view_camera.h"
+#include "synth/articulation.h"
+#include "synth/scene.h"
+#include "tracking/beads.h"
+#include "tracking/tracker.h"
+
+namespace artiface::tracking {
+namespace {
+
+double MemcpyFrameSeconds() {
+  std::vector<uint8_t> a(1280 * 720 * 3, 7), b(a.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  constexpr int kReps = 200;
+  for (int i = 0; i < kReps; ++i) {
+    a[static_cast<size_t>(i)] = static_cast<uint8_t>(i);
+    std::memcpy(b.data(), a.data(), a.size());
+    benchmark::DoNotOptimize(b.data());
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
+}
+
+struct Fixture {
+  synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  synth::SceneRenderer scene{synth::DefaultRig(), synth_layout, synth::SceneOptions{}};
+  TrackingLayout layout = TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  std::vector<cv::Mat> frames;
+  std::vector<synth::FrameTruth> truths;
+  std::vector<MarkerImages> clicks;
+  Fixture() {
+    const auto session = synth::GenerateSession({"a", "u"}, 20, 3);
+    for (size_t f = 0; f < session.size(); ++f) {
+      cv::Mat bgr;
+      truths.push_back(scene.Render(static_cast<int64_t>(f), session[f], bgr));
+      frames.push_back(bgr);
+    }
+    clicks.resize(layout.markers.size());
+    for (const auto& p : truths[0].points) {
+      const int i = layout.IndexOf(p.name);
+      if (i < 0) continue;
+      for (int v = 0; v < 2; ++v)
+        if (p.visible[v]) clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
+    }
+  }
+  Tracker MakeTracker() const {
+    const auto& rig = scene.rig();
+    Tracker t(calib::ViewCamerasOf(rig),
+              {cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height),
+               cv::Rect(rig.profile.x, rig.profile.y, rig.profile.width, rig.profile.height)},
+              layout, synth::DefaultWorldFromHead());
+    t.SetInitialImages(clicks);
+    return t;
+  }
+};
+
+const Fixture& GetFixture() {
+  static const Fixture fixture;
+  return fixture;
+}
+
+void Report(benchmark::State& state, double seconds, int64_t frames) {
+  const double per_frame = seconds / static_cast<double>(frames);
+  const double memcpy_s = MemcpyFrameSeconds();
+  state.counters["fps"] = 1.0 / per_frame;
+  state.counters["memcpy_ms"] = memcpy_s * 1e3;
+  state.counters["x_memcpy"] = per_frame / memcpy_s;
+}
+
+void BM_TrackLockedOn(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& fx = GetFixture();
+  Tracker tracker = fx.MakeTracker();
+  tracker.Track(0, fx.frames[0]);
+  size_t f = 1;
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    // Run forward and back so that the motion stays continuous.
+    const size_t period = 2 * fx.frames.size() - 2;
+    const size_t k = f % period < fx.frames.size() ? f % period : period - f % period;
+    benchmark::DoNotOptimize(tracker.Track(static_cast<int64_t>(f), fx.frames[k]));
+    ++f;
+    ++n;
+  }
+  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+BENCHMARK(BM_TrackLockedOn)->Unit(benchmark::kMillisecond);
+
+void BM_TrackColdStart(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& fx = GetFixture();
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    Tracker tracker = fx.MakeTracker();
+    benchmark::DoNotOptimize(tracker.Track(0, fx.frames[0]));
+    ++n;
+  }
+  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+BENCHMARK(BM_TrackColdStart)->Unit(benchmark::kMillisecond);
+
+template <typename Measure>
+void BeadBench(benchmark::State& state, Measure measure) {
+  const Fixture& fx = GetFixture();
+  const auto& rig = fx.scene.rig();
+  std::vector<BeadPrior> priors;
+  for (const auto& p : fx.truths[0].points) {
+    if (!p.drawn || !p.visible[0]) continue;
+    BeadPrior prior;
+    prior.predicted_px = p.image_px[0] + Eigen::Vector2d(0.7, -0.5);
+    prior.radius_px = 3.0;
+    prior.region = cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height);
+    priors.push_back(prior);
+  }
+  size_t i = 0;
+  for (auto _ : state) {
+    benchmark::DoNotOptimize(measure(fx.frames[0], priors[i % priors.size()]));
+    ++i;
+  }
+  state.counters["beads_per_s"] = benchmark::Counter(static_cast<double>(i), benchmark::Counter::kIsRate);
+}
+
+void BM_BeadSilhouetteFit(benchmark::State& state) {
+  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return MeasureBead(m, p).centre_px; });
+}
+BENCHMARK(BM_BeadSilhouetteFit)->Unit(benchmark::kMicrosecond);
+
+void BM_BeadThresholdMoments(benchmark::State& state) {
+  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return ThresholdMomentsCentroid(m, p); });
+}
+BENCHMARK(BM_BeadThresholdMoments)->Unit(benchmark::kMicrosecond);
+
+void BM_BeadSimpleBlobDetector(benchmark::State& state) {
+  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return SimpleBlobCentroid(m, p); });
+}
+BENCHMARK(BM_BeadSimpleBlobDetector)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace artiface::tracking
+
+BENCHMARK_MAIN();
