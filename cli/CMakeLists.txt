@@ -1,5 +1,5 @@
 artiface_add_library(NAME cli
-  SRCS cmd_model.cc cmd_demo.cc cmd_synth.cc cmd_session.cc cmd_calib.cc
+  SRCS cmd_model.cc cmd_demo.cc cmd_synth.cc cmd_session.cc cmd_calib.cc cmd_capture.cc
   PUBLIC_LINK CLI11::CLI11 Artiface::util Artiface::model Artiface::formats Artiface::report
               Artiface::synth Artiface::capture Artiface::session Artiface::pipeline
               Artiface::calib Artiface::synth_calibration

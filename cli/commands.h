@@ -11,6 +11,7 @@ void RegisterDemoCommand(CLI::App& app);
 void RegisterSynthCommands(CLI::App& app);
 void RegisterSessionCommands(CLI::App& app);
 void RegisterCalibCommands(CLI::App& app);
+void RegisterCaptureCommands(CLI::App& app);
 /// Adds `synth calibration` under the existing `synth` subcommand.
 void RegisterSynthCalibrationCommand(CLI::App& synth_subcommand);
 
