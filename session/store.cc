@@ -362,28 +362,21 @@ void ApplyPoint(Database& db, SessionStore& store, std::int64_t take_id, int fra
 }  // namespace
 
 bool SessionStore::UndoLastCorrection(std::int64_t take_id, int frame_index) {
-  Transaction t(db_);
-  Statement& s = db_.Prepare("SELECT id, frame_index, point, before FROM corrections WHERE take_id = ?1 "
-                             "AND (?2 < 0 OR frame_index = ?2) AND undone = 0 ORDER BY id DESC LIMIT 1");
-  s.Bind(1, take_id).Bind(2, frame_index);
-  if (!s.Step()) {
-    s.Reset();
-    return false;
-  }
-  const std::int64_t id = s.Int(0);
-  const int frame = static_cast<int>(s.Int(1)), point = static_cast<int>(s.Int(2));
-  const std::vector<double> before = Unpack(s.Blob(3));
-  s.Reset();
-  ApplyPoint(db_, *this, take_id, frame, point, before);
-  db_.Prepare("UPDATE corrections SET undone = 1 WHERE id = ?1").Bind(1, id).Run();
-  t.Commit();
-  return true;
+  return StepCorrection(take_id, frame_index, /*undo=*/true);
 }
 
 bool SessionStore::RedoCorrection(std::int64_t take_id, int frame_index) {
+  return StepCorrection(take_id, frame_index, /*undo=*/false);
+}
+
+// Undo: the latest correction not undone gets its `before` back. Redo: the earliest undone
+// correction gets its `after` back (undone ones are always the latest of a frame).
+bool SessionStore::StepCorrection(std::int64_t take_id, int frame_index, bool undo) {
   Transaction t(db_);
-  Statement& s = db_.Prepare("SELECT id, frame_index, point, after FROM corrections WHERE take_id = ?1 "
-                             "AND (?2 < 0 OR frame_index = ?2) AND undone = 1 ORDER BY id ASC LIMIT 1");
+  Statement& s = db_.Prepare(undo ? "SELECT id, frame_index, point, before FROM corrections WHERE take_id = ?1 "
+                                    "AND (?2 < 0 OR frame_index = ?2) AND undone = 0 ORDER BY id DESC LIMIT 1"
+                                  : "SELECT id, frame_index, point, after FROM corrections WHERE take_id = ?1 "
+                                    "AND (?2 < 0 OR frame_index = ?2) AND undone = 1 ORDER BY id ASC LIMIT 1");
   s.Bind(1, take_id).Bind(2, frame_index);
   if (!s.Step()) {
     s.Reset();
@@ -391,10 +384,10 @@ bool SessionStore::RedoCorrection(std::int64_t take_id, int frame_index) {
   }
   const std::int64_t id = s.Int(0);
   const int frame = static_cast<int>(s.Int(1)), point = static_cast<int>(s.Int(2));
-  const std::vector<double> after = Unpack(s.Blob(3));
+  const std::vector<double> xyz = Unpack(s.Blob(3));
   s.Reset();
-  ApplyPoint(db_, *this, take_id, frame, point, after);
-  db_.Prepare("UPDATE corrections SET undone = 0 WHERE id = ?1").Bind(1, id).Run();
+  ApplyPoint(db_, *this, take_id, frame, point, xyz);
+  db_.Prepare("UPDATE corrections SET undone = ?2 WHERE id = ?1").Bind(1, id).Bind(2, undo ? 1 : 0).Run();
   t.Commit();
   return true;
 }

@@ -135,6 +135,7 @@ class SessionStore {
 
  private:
   void Migrate();
+  bool StepCorrection(std::int64_t take_id, int frame_index, bool undo);
   Database db_;
 };
 
