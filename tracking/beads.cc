@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -81,6 +82,178 @@ ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const Chrom
     }
   }
   return p;
+}
+
+// The brightness of a Lambertian sphere with ambient light seen over a local background
+// plane, rendered per pixel by supersampling the silhouette and blurred by the optics: the
+// fallback where the background has too little chroma (dark skin, the dark backdrop at the
+// face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient
+// level, the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
+struct SphereFit {
+  bool ok = false;
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
+  double radius_px = 0, rms = 0;
+  bool front_lit = false;  // the fitted light is on the camera's side of the bead
+};
+
+SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
+                          const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
+                          double blur_sigma_px, double specular_exponent, int iterations) {
+  SphereFit fit;
+  const int half = static_cast<int>(std::ceil(r0 + 3));
+  const int bx0 = static_cast<int>(std::lround(start.x())) - half;
+  const int by0 = static_cast<int>(std::lround(start.y())) - half;
+  const int side = 2 * half + 1;
+  if (bx0 < 0 || by0 < 0 || bx0 + side > window.width || by0 + side > window.height) return fit;
+  Eigen::MatrixXd data(side, side), bg(side, side);
+  for (int y = 0; y < side; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + by0 + y) + 3 * (window.x + bx0);
+    for (int x = 0; x < side; ++x) {
+      data(y, x) = wdir.x() * row[3 * x] + wdir.y() * row[3 * x + 1] + wdir.z() * row[3 * x + 2];
+      bg(y, x) = bg_plane.x() * (bx0 + x - start.x()) + bg_plane.y() * (by0 + y - start.y()) +
+                 bg_plane.z();
+    }
+  }
+  // The blur kernel (separable, radius 2).
+  double kernel[5];
+  double ksum = 0;
+  for (int k = -2; k <= 2; ++k) {
+    kernel[k + 2] = blur_sigma_px > 0 ? std::exp(-0.5 * k * k / (blur_sigma_px * blur_sigma_px)) : (k == 0);
+    ksum += kernel[k + 2];
+  }
+  for (double& k : kernel) k /= ksum;
+  constexpr int kSs = 4;
+  const double saturation = 255.0 * wdir.sum();
+  // Parameters: cx, cy (box coordinates), r, f0, Lx, Ly, Lz.
+  using Vec7 = Eigen::Matrix<double, 8, 1>;
+  using Mat7 = Eigen::Matrix<double, 8, 8>;
+  Eigen::MatrixXd sharp(side, side), tmp(side, side), model(side, side);
+  auto render = [&](const Vec7& p) {
+    const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
+    const Eigen::Vector3d light(p(4), p(5), p(6));
+    const Eigen::Vector3d half_vec =
+        (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x) {
+        double cover = 0, acc = 0;
+        for (int j = 0; j < kSs; ++j) {
+          const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
+          for (int i = 0; i < kSs; ++i) {
+            const double dx = x - 0.5 + (i + 0.5) / kSs - cx;
+            const double d2 = (dx * dx + dy * dy) / (r * r);
+            if (d2 >= 1) continue;
+            const Eigen::Vector3d nrm(dx / r, dy / r, -std::sqrt(1 - d2));
+            const double lambert = light.dot(nrm);
+            double spec = std::max(0.0, nrm.dot(half_vec));
+            spec = std::pow(spec, specular_exponent);
+            acc += p(3) + std::max(0.0, lambert) + p(7) * spec;
+            cover += 1;
+          }
+        }
+        const double a = cover / (kSs * kSs);
+        // The sensor saturates (a white highlight clips at 255 in every channel).
+        sharp(y, x) = std::min(saturation, (1 - a) * bg(y, x) + (cover > 0 ? a * acc / cover : 0.0));
+      }
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x) {
+        double s = 0;
+        for (int k = -2; k <= 2; ++k) s += kernel[k + 2] * sharp(y, std::clamp(x + k, 0, side - 1));
+        tmp(y, x) = s;
+      }
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x) {
+        double s = 0;
+        for (int k = -2; k <= 2; ++k) s += kernel[k + 2] * tmp(std::clamp(y + k, 0, side - 1), x);
+        model(y, x) = s;
+      }
+  };
+  // The residual pixels: the edge band, without the highlight's core or the box's border.
+  std::vector<std::pair<int, int>> pix;
+  const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
+  for (int y = 2; y < side - 2; ++y)
+    for (int x = 2; x < side - 2; ++x) {
+      const double d = std::hypot(x - c0.x(), y - c0.y());
+      if (d <= r0 + 1.8) pix.emplace_back(y, x);
+    }
+  const int n = static_cast<int>(pix.size());
+  if (n < 12) return fit;
+  auto residuals = [&](const Vec7& p, Eigen::VectorXd& res) {
+    render(p);
+    res.resize(n);
+    for (int i = 0; i < n; ++i) res(i) = data(pix[i].first, pix[i].second) - model(pix[i].first, pix[i].second);
+  };
+  // Start: the ambient level at a third of the core's brightness above zero, the light
+  // toward the camera.
+  double core = 0;
+  int n_core = 0;
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x)
+      if (std::hypot(x - c0.x(), y - c0.y()) < 0.6 * r0) {
+        core += data(y, x);
+        ++n_core;
+      }
+  core = n_core > 0 ? core / n_core : bg_plane.z() + 60;
+  // Several starts for the light's direction (the fit has local minima in it); the best wins.
+  // A light from behind the bead (the mirror's view) leaves the core at the ambient level:
+  // those starts are stronger.
+  const Eigen::Vector3d starts[] = {{0, 0, -0.65},   {-0.4, -0.4, -0.45}, {0.4, 0.4, -0.45},
+                                    {-0.4, 0.4, -0.45}, {0.4, -0.4, -0.45}, {2.0, 0, 0.7},
+                                    {-2.0, 0, 0.7},     {0, 2.0, 0.7},       {0, -2.0, 0.7}};
+  Vec7 best_p = Vec7::Zero();
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& l0 : starts) {
+  Vec7 p;
+  p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+  Eigen::VectorXd res0, res1;
+  residuals(p, res0);
+  double cost = res0.squaredNorm(), lambda = 1e-2;
+  for (int it = 0; it < iterations; ++it) {
+    Eigen::MatrixXd jac(n, 8);
+    for (int k = 0; k < 8; ++k) {
+      Vec7 q = p;
+      const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
+      q(k) += h;
+      residuals(q, res1);
+      jac.col(k) = (res1 - res0) / h;
+    }
+    const Mat7 jtj = jac.transpose() * jac;
+    const Vec7 g = jac.transpose() * res0;
+    bool improved = false;
+    for (int tries = 0; tries < 8 && !improved; ++tries) {
+      Mat7 a = jtj;
+      a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-9);
+      const Vec7 step = -a.ldlt().solve(g);
+      if (!step.allFinite()) break;
+      const Vec7 q = p + step;
+      residuals(q, res1);
+      const double c1 = res1.squaredNorm();
+      if (c1 < cost) {
+        p = q;
+        res0 = res1;
+        cost = c1;
+        lambda = std::max(1e-7, lambda * 0.3);
+        improved = true;
+        if (step.head<3>().norm() < 1e-4) it = iterations;
+      } else {
+        lambda *= 8;
+      }
+    }
+    if (!improved) break;
+  }
+  if (cost < best_cost) {
+    best_cost = cost;
+    best_p = p;
+  }
+  }
+  const Vec7 p = best_p;
+  const double cost = best_cost;
+  fit.centre = p.head<2>() + Eigen::Vector2d(bx0, by0);
+  fit.radius_px = p(2);
+  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
+  fit.rms = std::sqrt(cost / n) / contrast;
+  fit.ok = (fit.centre - start).norm() < 2.0 && p(2) > 0.3 * r0 && p(2) < 2.5 * r0;
+  fit.front_lit = p(6) < 0;
+  return fit;
 }
 
 }  // namespace
@@ -233,6 +406,17 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   }
   const Eigen::Vector2d c_start = c;
 
+  auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
+    double s = 0;
+    int k = 0;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        if (std::hypot(x - centre.x(), y - centre.y()) < 0.6 * r0) {
+          s += alpha_at(x, y);
+          ++k;
+        }
+    return k > 0 ? s / k : 0.0;
+  };
   // 4. The edge band: per pixel, its chroma along the local background's chroma, which is
   // (1 - A) kb |B_chroma(x)| for the blurred disc A = Phi((r - |x - c|) / sigma).
   struct EdgePixel {
@@ -254,6 +438,27 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
   const Eigen::Vector3d bg_c = plane.row(2).transpose();
   out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
+  if (prior.shaded_fit && out.contrast_grey < opt.min_chroma_contrast_grey) {
+    // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
+    // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
+    // rim, as in the mirror's view) biases it toward the light.
+    const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
+                                        opt.specular_exponent, opt.sphere_iterations);
+    if (s.ok && s.front_lit) {
+      BeadMeasurement b;
+      b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
+      b.radius_px = s.radius_px;
+      b.rms_residual = s.rms;
+      b.contrast_grey = std::abs(f_core_estimate(c) - plane(2, 0));
+      b.used_brightness = true;
+      if (b.contrast_grey >= opt.min_contrast_grey && b.radius_px >= opt.min_radius_ratio * r0 &&
+          b.radius_px <= opt.max_radius_ratio * r0 && b.rms_residual <= opt.max_rms_residual &&
+          (b.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
+        b.status = BeadStatus::kFound;
+        return b;
+      }
+    }
+  }
   if (out.contrast_grey < opt.min_contrast_grey) {
     out.status = BeadStatus::kNoContrast;
     return out;

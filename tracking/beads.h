@@ -27,10 +27,18 @@ struct BeadDetectorOptions {
   double edge_sigma_px = 0.7;
   /// Background ring: from radius + ring_gap_px to radius + ring_gap_px + ring_width_px.
   double ring_gap_px = 1.6;
-  double ring_width_px = 2.4;
+  double ring_width_px = 1.6;
   /// Minimum contrast (grey levels) of the background against the bead in the chroma
   /// channel; below it the bead cannot be seen against its surroundings.
   double min_contrast_grey = 6.0;
+  /// Below this chroma contrast the bead is fitted in brightness as a shaded sphere.
+  double min_chroma_contrast_grey = 15.0;
+  /// The optics' blur (px) for the shaded-sphere model.
+  double blur_sigma_px = 0.6;
+  /// The beads' specular exponent (Blinn-Phong) for the shaded-sphere model: a property of
+  /// the bead material (32 for the synthetic scene's plastic beads).
+  double specular_exponent = 32;
+  int sphere_iterations = 12;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level.
@@ -44,6 +52,10 @@ struct BeadPrior {
   double radius_px = 3.0;                   // expected silhouette radius
   cv::Vec3d colour_bgr{235, 235, 240};      // the bead's colour (its direction matters)
   cv::Rect region;                          // the view's region; the ROI stays inside it
+  /// The view's lamps are on the camera's side of the beads, so that the shaded-sphere fit
+  /// (brightness) may stand in where the chroma contrast is low. A view lit from behind (the
+  /// station's mirror view) biases that fit toward the light: false there.
+  bool shaded_fit = true;
 };
 
 enum class BeadStatus {
@@ -60,7 +72,8 @@ struct BeadMeasurement {
   Eigen::Vector2d centre_px = Eigen::Vector2d::Zero();
   double radius_px = 0;
   double contrast_grey = 0;      // background chroma magnitude around the bead
-  double rms_residual = 0;       // of the fit, as a fraction of the background level
+  double rms_residual = 0;       // of the fit, as a fraction of the contrast
+  bool used_brightness = false;  // fitted as a shaded sphere (too little chroma around it)
   bool found() const { return status == BeadStatus::kFound; }
 };
 

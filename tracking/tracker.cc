@@ -118,6 +118,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         continue;
       prior.colour_bgr = layout_.markers[i].colour_bgr;
       prior.region = regions_[static_cast<size_t>(v)];
+      prior.shaded_fit = options_.shaded_fit[static_cast<size_t>(v)];
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
       out.beads[i][static_cast<size_t>(v)] = MeasureBead(bgr, prior, bead_options);

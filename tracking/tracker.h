@@ -33,6 +33,9 @@ struct TrackerOptions {
   /// Two markers whose measured centres lie closer than this fraction of the bead radius
   /// claim the same bead: the one farther from its prediction is dropped as ambiguous.
   double duplicate_fraction = 1.0;
+  /// Per view (front, profile): the lamps light the beads from the camera's side, so that
+  /// the shaded-sphere fit may be used (BeadPrior::shaded_fit).
+  std::array<bool, 2> shaded_fit{true, false};
 };
 
 /// Why a marker has no 3D position in a frame, or a doubt about it.

@@ -179,6 +179,7 @@ TEST(FrameGeometry, FromMeasuredBeadsOnRenderedFrames) {
         prior.radius_px = testing::BeadRadiusPx(scene.rig(), view, p.world_mm, 3.0);
         prior.colour_bgr = m.colour_bgr;
         prior.region = testing::RegionRect(scene.rig(), view);
+        prior.shaded_fit = v == 0;  // the front view is lit from the camera's side
         const BeadMeasurement b = MeasureBead(bgr, prior);
         if (!b.found()) return std::nullopt;
         return b.centre_px;
