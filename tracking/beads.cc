@@ -89,6 +89,14 @@ ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const Chrom
 // fallback where the background has too little chroma (dark skin, the dark backdrop at the
 // face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient
 // level, the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
+double Pow32(double x) {
+  x *= x;
+  x *= x;
+  x *= x;
+  x *= x;
+  return x * x;
+}
+
 struct SphereFit {
   bool ok = false;
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
@@ -145,7 +153,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
             const Eigen::Vector3d nrm(dx / r, dy / r, -std::sqrt(1 - d2));
             const double lambert = light.dot(nrm);
             double spec = std::max(0.0, nrm.dot(half_vec));
-            spec = std::pow(spec, specular_exponent);
+            spec = specular_exponent == 32 ? Pow32(spec) : std::pow(spec, specular_exponent);
             acc += p(3) + std::max(0.0, lambert) + p(7) * spec;
             cover += 1;
           }
@@ -193,12 +201,9 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         ++n_core;
       }
   core = n_core > 0 ? core / n_core : bg_plane.z() + 60;
-  // Several starts for the light's direction (the fit has local minima in it); the best wins.
-  // A light from behind the bead (the mirror's view) leaves the core at the ambient level:
-  // those starts are stronger.
-  const Eigen::Vector3d starts[] = {{0, 0, -0.65},   {-0.4, -0.4, -0.45}, {0.4, 0.4, -0.45},
-                                    {-0.4, 0.4, -0.45}, {0.4, -0.4, -0.45}, {2.0, 0, 0.7},
-                                    {-2.0, 0, 0.7},     {0, 2.0, 0.7},       {0, -2.0, 0.7}};
+  // Two starts for the light's direction (the fit has local minima in it); the best wins.
+  // (Only views lit from the camera's side come here: the light starts toward the camera.)
+  const Eigen::Vector3d starts[] = {{0, 0, -0.65}, {-0.35, -0.35, -0.5}};
   Vec7 best_p = Vec7::Zero();
   double best_cost = std::numeric_limits<double>::infinity();
   for (const Eigen::Vector3d& l0 : starts) {

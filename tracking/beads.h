@@ -38,7 +38,7 @@ struct BeadDetectorOptions {
   /// The beads' specular exponent (Blinn-Phong) for the shaded-sphere model: a property of
   /// the bead material (32 for the synthetic scene's plastic beads).
   double specular_exponent = 32;
-  int sphere_iterations = 12;
+  int sphere_iterations = 8;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level.

@@ -1,6 +1,7 @@
 // Tracking speed at 1280x720 on one core, both views, all 38 markers: the tracker locked on,
-// the tracker from a cold start (a new tracker per frame), and one bead measure beside the
-// two baselines; each as a multiple of a frame memcpy measured in the same run. Frames are
+// the tracker from a cold start (a new tracker per frame, labelled by clicks), and one bead
+// measure (front-view beads) beside the two baselines; with (/1) and without (/0) the
+// shaded-sphere fit; each as a multiple of a frame memcpy measured in the same run. Frames are
 // rendered once before timing (decoding is not included).
 #include <chrono>
 #include <cstring>
@@ -53,12 +54,12 @@ struct Fixture {
         if (p.visible[v]) clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
     }
   }
-  Tracker MakeTracker() const {
+  Tracker MakeTracker(TrackerOptions options = {}) const {
     const auto& rig = scene.rig();
     Tracker t(calib::ViewCamerasOf(rig),
               {cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height),
                cv::Rect(rig.profile.x, rig.profile.y, rig.profile.width, rig.profile.height)},
-              layout, synth::DefaultWorldFromHead());
+              layout, synth::DefaultWorldFromHead(), options);
     t.SetInitialImages(clicks);
     return t;
   }
@@ -77,10 +78,18 @@ void Report(benchmark::State& state, double seconds, int64_t frames) {
   state.counters["x_memcpy"] = per_frame / memcpy_s;
 }
 
+// state.range(0): 1 = the shaded-sphere fit where the chroma contrast is low (front view),
+// 0 = the chroma fit only.
+TrackerOptions OptionsFor(const benchmark::State& state) {
+  TrackerOptions options;
+  options.shaded_fit = {state.range(0) != 0, false};
+  return options;
+}
+
 void BM_TrackLockedOn(benchmark::State& state) {
   cv::setNumThreads(1);
   const Fixture& fx = GetFixture();
-  Tracker tracker = fx.MakeTracker();
+  Tracker tracker = fx.MakeTracker(OptionsFor(state));
   tracker.Track(0, fx.frames[0]);
   size_t f = 1;
   int64_t n = 0;
@@ -95,7 +104,7 @@ void BM_TrackLockedOn(benchmark::State& state) {
   }
   Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
-BENCHMARK(BM_TrackLockedOn)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackLockedOn)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 void BM_TrackColdStart(benchmark::State& state) {
   cv::setNumThreads(1);
@@ -103,16 +112,16 @@ void BM_TrackColdStart(benchmark::State& state) {
   int64_t n = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (auto _ : state) {
-    Tracker tracker = fx.MakeTracker();
+    Tracker tracker = fx.MakeTracker(OptionsFor(state));
     benchmark::DoNotOptimize(tracker.Track(0, fx.frames[0]));
     ++n;
   }
   Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
-BENCHMARK(BM_TrackColdStart)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackColdStart)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 template <typename Measure>
-void BeadBench(benchmark::State& state, Measure measure) {
+void BeadBench(benchmark::State& state, Measure measure, bool shaded = false) {
   const Fixture& fx = GetFixture();
   const auto& rig = fx.scene.rig();
   std::vector<BeadPrior> priors;
@@ -122,6 +131,7 @@ void BeadBench(benchmark::State& state, Measure measure) {
     prior.predicted_px = p.image_px[0] + Eigen::Vector2d(0.7, -0.5);
     prior.radius_px = 3.0;
     prior.region = cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height);
+    prior.shaded_fit = shaded;
     priors.push_back(prior);
   }
   size_t i = 0;
@@ -133,9 +143,10 @@ void BeadBench(benchmark::State& state, Measure measure) {
 }
 
 void BM_BeadSilhouetteFit(benchmark::State& state) {
-  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return MeasureBead(m, p).centre_px; });
+  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return MeasureBead(m, p).centre_px; },
+            state.range(0) != 0);
 }
-BENCHMARK(BM_BeadSilhouetteFit)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_BeadSilhouetteFit)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_BeadThresholdMoments(benchmark::State& state) {
   BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return ThresholdMomentsCentroid(m, p); });
