@@ -7,6 +7,7 @@
 
 #include "cli/commands.h"
 #include "formats/csv.h"
+#include "formats/model_inputs.h"
 #include "formats/model_io.h"
 #include "formats/recipe_io.h"
 #include "formats/table_io.h"
@@ -31,29 +32,15 @@ struct DataOptions {
   std::string unit;
 };
 
-void AddDataOptions(CLI::App* cmd, DataOptions& o, bool recipe) {
+void AddDataOptions(CLI::App* cmd, DataOptions& o) {
   cmd->add_option("--data", o.data, "Observation table (CSV, docs/formats.md)")->required()->check(CLI::ExistingFile);
-  if (recipe)
-    cmd->add_option("--recipe", o.recipe, "Recipe: av, ms (built in) or a recipe file (JSON)")->capture_default_str();
+  cmd->add_option("--recipe", o.recipe, "Recipe: av, ms (built in) or a recipe file (JSON)")->capture_default_str();
   cmd->add_option("--groups", o.groups, "Group side file (JSON); overrides the recipe's groups_file");
   cmd->add_option("--unit", o.unit, "Unit of the coordinates, for reports (default: from the groups file or recipe)");
 }
 
-struct Loaded {
-  model::Observations obs;
-  formats::LoadedRecipe recipe;
-  std::string unit;
-};
-
-Loaded LoadInputs(const DataOptions& o, bool need_recipe) {
-  Loaded l;
-  if (need_recipe) l.recipe = formats::LoadRecipe(o.recipe);
-  l.obs = formats::ReadObservations(o.data);
-  std::string groups_unit;
-  const fs::path groups = !o.groups.empty() ? fs::path(o.groups) : l.recipe.groups_file;
-  if (!groups.empty()) groups_unit = formats::ReadGroupsFile(groups, l.obs);
-  l.unit = !o.unit.empty() ? o.unit : !groups_unit.empty() ? groups_unit : l.recipe.unit;
-  return l;
+formats::ModelInputs LoadInputs(const DataOptions& o) {
+  return formats::LoadModelInputs(o.data, o.recipe, o.groups, o.unit);
 }
 
 void Print(const std::string& s) {
@@ -76,13 +63,13 @@ void RegisterModelCommands(CLI::App& app) {
     auto fmt = std::make_shared<std::string>("table");
     auto quiet = std::make_shared<bool>(false);
     CLI::App* c = model_cmd->add_subcommand("build", "Build a model from an observation table by a recipe");
-    AddDataOptions(c, *o, true);
+    AddDataOptions(c, *o);
     c->add_option("--out", *out, "Model file to write (JSON); written only if the build succeeds")->required();
     c->add_option("--format", *fmt, FormatHelp() + " of the report printed after the build")->capture_default_str();
     c->add_flag("--quiet", *quiet, "Print no report");
     c->callback([o, out, fmt, quiet] {
       const report::Format f = report::ParseFormat(*fmt);
-      Loaded l = LoadInputs(*o, true);
+      formats::ModelInputs l = LoadInputs(*o);
       model::LinearModel m = model::BuildModel(l.obs, l.recipe.recipe);
       m.unit = l.unit;
       formats::SaveModel(m, *out);
@@ -144,13 +131,13 @@ void RegisterModelCommands(CLI::App& app) {
     auto fmt = std::make_shared<std::string>("table");
     CLI::App* c = model_cmd->add_subcommand("cross-validate",
         "Leave-one-observation-out cross-validation of a recipe: held-out variance explained and RMS per step");
-    AddDataOptions(c, *o, true);
+    AddDataOptions(c, *o);
     c->add_option("--mode", *mode, "How held-out parameters are found: measure (by their definitions) or invert (least squares)")
         ->check(CLI::IsMember({"measure", "invert"}))->capture_default_str();
     c->add_option("--format", *fmt, FormatHelp() + " (csv columns: step, cumulative_pct, cumulative_rms)")->capture_default_str();
     c->callback([o, mode, fmt] {
       const report::Format f = report::ParseFormat(*fmt);
-      Loaded l = LoadInputs(*o, true);
+      formats::ModelInputs l = LoadInputs(*o);
       model::LinearModel full = model::BuildModel(l.obs, l.recipe.recipe);
       full.unit = l.unit;
       const model::CrossValidation cv = model::LeaveOneOut(
@@ -168,14 +155,14 @@ void RegisterModelCommands(CLI::App& app) {
     CLI::App* c = model_cmd->add_subcommand("predict-group",
         "Fit a ridge-regularised linear predictor of one point group from another (e.g. the incisor from the skin), "
         "lambda chosen by leave-one-out; print the held-out RMS");
-    AddDataOptions(c, *o, true);
+    AddDataOptions(c, *o);
     c->add_option("--from", *from, "Input group")->required();
     c->add_option("--to", *to, "Output group")->required();
     c->add_option("--out", *out, "Predictor file to write (JSON)");
     c->add_option("--format", *fmt, FormatHelp() + " (csv: the lambda curve)")->capture_default_str();
     c->callback([o, from, to, out, fmt] {
       const report::Format f = report::ParseFormat(*fmt);
-      Loaded l = LoadInputs(*o, true);
+      formats::ModelInputs l = LoadInputs(*o);
       const auto groups = model::ResolveGroups(l.recipe.recipe, l.obs);
       auto group = [&](const std::string& name) -> std::vector<int> {
         auto it = groups.find(name);

@@ -17,9 +17,8 @@
 
 #include <exception>
 
+#include "formats/model_inputs.h"
 #include "formats/model_io.h"
-#include "formats/recipe_io.h"
-#include "formats/table_io.h"
 #include "gui/face_view.h"
 #include "model/nomogram.h"
 #include "report/plots.h"
@@ -153,15 +152,10 @@ void ModelPage::Build() {
   watcher_.setFuture(QtConcurrent::run([table_path, recipe]() -> BuildResult {
     BuildResult r;
     try {
-      formats::LoadedRecipe lr = formats::LoadRecipe(recipe);
-      model::Observations obs = formats::ReadObservations(table_path);
-      std::string unit = lr.unit;
-      if (!lr.groups_file.empty()) {
-        const std::string u = formats::ReadGroupsFile(lr.groups_file, obs);
-        if (!u.empty()) unit = u;
-      }
-      r.model = std::make_shared<model::LinearModel>(model::BuildModel(obs, lr.recipe));
-      r.model->unit = unit.empty() ? (obs.dim == 3 ? "mm" : "") : unit;
+      const formats::ModelInputs in = formats::LoadModelInputs(table_path, recipe);
+      r.model = std::make_shared<model::LinearModel>(model::BuildModel(in.obs, in.recipe.recipe));
+      // 3D tables of the station are in mm unless a file says otherwise.
+      r.model->unit = in.unit.empty() ? (in.obs.dim == 3 ? "mm" : "") : in.unit;
     } catch (const std::exception& e) {
       r.error = e.what();
     }
