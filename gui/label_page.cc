@@ -162,11 +162,7 @@ QString LabelPage::SelectTake(int k) {
   take_list_->blockSignals(true);
   take_list_->setCurrentRow(k);
   take_list_->blockSignals(false);
-  flagged_.clear();
-  for (int f = 0; f < t.frame_count; ++f) {
-    const auto r = store_->Result(t.id, f);
-    if (r && r->flags != 0) flagged_.push_back(f);
-  }
+  flagged_ = store_->FlaggedFrames(t.id);
   scrub_->blockSignals(true);
   scrub_->setRange(0, std::max(0, frame_count() - 1));
   scrub_->blockSignals(false);

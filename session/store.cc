@@ -326,6 +326,15 @@ int SessionStore::ResultCount(std::int64_t take_id) {
   return n;
 }
 
+std::vector<int> SessionStore::FlaggedFrames(std::int64_t take_id) {
+  Statement& s = db_.Prepare("SELECT frame_index FROM frame_results WHERE take_id = ?1 AND flags != 0 ORDER BY frame_index");
+  s.Bind(1, take_id);
+  std::vector<int> out;
+  while (s.Step()) out.push_back(static_cast<int>(s.Int(0)));
+  s.Reset();
+  return out;
+}
+
 std::int64_t SessionStore::CorrectPoint(std::int64_t take_id, int frame_index, int point, const double xyz[3]) {
   Transaction t(db_);
   std::optional<FrameResult> r = Result(take_id, frame_index);

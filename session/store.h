@@ -103,6 +103,8 @@ class SessionStore {
   void PutResults(std::int64_t take_id, const std::vector<FrameResult>& results);
   std::optional<FrameResult> Result(std::int64_t take_id, int frame_index);
   int ResultCount(std::int64_t take_id);
+  /// The frames of a take whose result has any flag set, in order.
+  std::vector<int> FlaggedFrames(std::int64_t take_id);
 
   // Corrections (history, undo) ------------------------------------------------------------
   /// Moves one point of a stored frame result, keeping what it was; returns the correction.

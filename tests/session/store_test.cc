@@ -73,6 +73,7 @@ TEST_P(Store, CorpusTakesResultsRoundTrip) {
   EXPECT_EQ(r->points, MakeResult(2, 4).points);
   EXPECT_TRUE(std::isnan(r->measures[1]));
   EXPECT_EQ(r->flags, 2);
+  EXPECT_EQ(s.FlaggedFrames(id), (std::vector<int>{1, 2}));
   // A frame with no measure (an empty list) is stored as such.
   s.PutResults(id, {{2, {1, 2, 3}, {}, 0, ""}});
   EXPECT_TRUE(s.Result(id, 2)->measures.empty());
