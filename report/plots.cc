@@ -83,8 +83,7 @@ Eigen::Vector2d ToPixels(const Figure& fig, const Layout& l, int panel, const Ei
   const int col = panel % l.cols, row = panel / l.cols;
   const double cx = col * fig.panel_px + fig.panel_px / 2.0;
   const double cy = kTitlePx + row * l.panel_h + kPanelTitlePx + fig.panel_px / 2.0;
-  const double dy = (p.y() - l.y0) * l.scale;
-  return {cx + (p.x() - l.x0) * l.scale, fig.flip_vertical ? cy + dy : cy - dy};
+  return {cx + (p.x() - l.x0) * l.scale, cy - (p.y() - l.y0) * l.scale};  // data y up
 }
 
 std::string Hex(std::array<unsigned char, 3> c) {

@@ -32,7 +32,6 @@ struct Figure {
   std::vector<Panel> panels;
   int columns = 3;
   int panel_px = 320;
-  bool flip_vertical = false;  // true when the data's vertical axis points down
 };
 
 /// The nomograms of a model in one projection: one panel per parameter, the parameter at
