@@ -109,6 +109,14 @@ std::vector<double> Unpack(const std::vector<unsigned char>& b) {
   return v;
 }
 
+// The text of the first column of the statement's first row, if there is a row.
+std::optional<std::string> FirstText(Statement& s) {
+  std::optional<std::string> out;
+  if (s.Step()) out = s.Text(0);
+  s.Reset();
+  return out;
+}
+
 Validation ValidationFrom(const std::string& s) {
   if (s == "accepted") return Validation::kAccepted;
   if (s == "rejected") return Validation::kRejected;
@@ -154,11 +162,7 @@ void SessionStore::SetSpeaker(const std::string& name, const std::string& notes)
 }
 
 std::optional<std::string> SessionStore::Speaker() {
-  Statement& s = db_.Prepare("SELECT name FROM speaker WHERE id = 1");
-  std::optional<std::string> out;
-  if (s.Step()) out = s.Text(0);
-  s.Reset();
-  return out;
+  return FirstText(db_.Prepare("SELECT name FROM speaker WHERE id = 1"));
 }
 
 void SessionStore::PutStationFile(const std::string& kind, const std::string& content) {
@@ -168,12 +172,7 @@ void SessionStore::PutStationFile(const std::string& kind, const std::string& co
 }
 
 std::optional<std::string> SessionStore::StationFile(const std::string& kind) {
-  Statement& s = db_.Prepare("SELECT content FROM station_files WHERE kind = ?1");
-  s.Bind(1, kind);
-  std::optional<std::string> out;
-  if (s.Step()) out = s.Text(0);
-  s.Reset();
-  return out;
+  return FirstText(db_.Prepare("SELECT content FROM station_files WHERE kind = ?1").Bind(1, kind));
 }
 
 std::int64_t SessionStore::AddCalibration(const std::string& content, const std::string& summary) {
@@ -183,10 +182,7 @@ std::int64_t SessionStore::AddCalibration(const std::string& content, const std:
 
 std::optional<std::string> SessionStore::CurrentCalibration() {
   Statement& s = db_.Prepare("SELECT content FROM calibrations ORDER BY id DESC LIMIT 1");
-  std::optional<std::string> out;
-  if (s.Step()) out = s.Text(0);
-  s.Reset();
-  return out;
+  return FirstText(s);
 }
 
 void SessionStore::EnsureReferenceCorpus() {
@@ -434,10 +430,7 @@ Validation SessionStore::GetValidation(std::int64_t take_id, int frame_index) {
 std::optional<std::string> SessionStore::RejectionReason(std::int64_t take_id, int frame_index) {
   Statement& s = db_.Prepare("SELECT reason FROM validations WHERE take_id = ?1 AND frame_index = ?2 AND state = 'rejected'");
   s.Bind(1, take_id).Bind(2, frame_index);
-  std::optional<std::string> out;
-  if (s.Step()) out = s.Text(0);
-  s.Reset();
-  return out;
+  return FirstText(s);
 }
 
 void SessionStore::ProposeRepresentative(std::int64_t item_id, std::int64_t take_id, int frame_index) {
@@ -471,10 +464,7 @@ std::int64_t SessionStore::AddModel(const std::string& recipe, const std::string
 std::optional<std::string> SessionStore::LatestModel(const std::string& recipe) {
   Statement& s = db_.Prepare("SELECT content FROM models WHERE recipe = ?1 ORDER BY id DESC LIMIT 1");
   s.Bind(1, recipe);
-  std::optional<std::string> out;
-  if (s.Step()) out = s.Text(0);
-  s.Reset();
-  return out;
+  return FirstText(s);
 }
 
 }  // namespace artiface::session
