@@ -112,30 +112,60 @@ bool RefineMarkerCorners(const cv::Mat& grey, std::vector<cv::Point2f>& corners,
       const double reach = std::clamp(0.75 * cell, 1.5, 5.0);
       for (double t = 0.15 * len; t <= 0.85 * len; t += 0.5) {
         const Eigen::Vector2d base = a + t * d;
-        constexpr int kSteps = 33;
-        double prof[kSteps];
+        // The profile across the edge, every 1/8 px.
+        constexpr double kStep = 0.125;
+        constexpr int kMaxSteps = 81;
+        const int steps = std::min(kMaxSteps, 1 + 2 * static_cast<int>(reach / kStep));
+        const double s0 = -kStep * (steps - 1) / 2;
+        double prof[kMaxSteps];
         bool ok = true;
-        for (int k = 0; k < kSteps; ++k) {
-          const double sk = -reach + 2 * reach * k / (kSteps - 1);
-          const Eigen::Vector2d q = base + sk * nrm;
+        for (int k = 0; k < steps; ++k) {
+          const Eigen::Vector2d q = base + (s0 + k * kStep) * nrm;
           prof[k] = Bilinear(grey, q.x(), q.y());
           if (prof[k] < 0) ok = false;
         }
         if (!ok) continue;
-        const double black = 0.5 * (prof[0] + prof[1]);
-        const double white = 0.5 * (prof[kSteps - 1] + prof[kSteps - 2]);
-        if (white - black < 50) continue;
-        const double mid = 0.5 * (black + white);
+        // A first estimate where the profile crosses halfway between its ends; it must
+        // cross once.
+        const double end_black = 0.5 * (prof[0] + prof[1]);
+        const double end_white = 0.5 * (prof[steps - 1] + prof[steps - 2]);
+        if (end_white - end_black < 50) continue;
+        const double mid = 0.5 * (end_black + end_white);
         int crossings = 0;
         double s_cross = 0;
-        for (int k = 0; k + 1 < kSteps; ++k) {
+        for (int k = 0; k + 1 < steps; ++k) {
           if ((prof[k] - mid) * (prof[k + 1] - mid) <= 0 && prof[k] != prof[k + 1]) {
             const double f = (mid - prof[k]) / (prof[k + 1] - prof[k]);
-            s_cross = -reach + 2 * reach * (k + f) / (kSteps - 1);
+            s_cross = s0 + (k + f) * kStep;
             ++crossings;
+            while (k + 1 < steps && (prof[k + 1] - mid) * (prof[k] - mid) <= 0) ++k;
           }
         }
         if (crossings != 1) continue;
+        // The edge by its area: with u the profile scaled from 0 (black) to 1 (white), a
+        // straight edge at s_e gives integral(u, lo, hi) = hi - s_e for any window [lo, hi]
+        // whose ends lie in the flat parts. This holds for the pixel-integrated (box-filtered)
+        // image and its bilinear interpolation, where the halfway crossing is biased by up to
+        // a tenth of a pixel depending on the edge's sub-pixel phase. The levels are the
+        // means of the profile outside the window.
+        const double half = std::min(2.0, -s0 - 0.25);
+        const int klo = std::max(0, static_cast<int>(std::ceil((s_cross - half - s0) / kStep)));
+        const int khi =
+            std::min(steps - 1, static_cast<int>(std::floor((s_cross + half - s0) / kStep)));
+        if (khi - klo < 8) continue;
+        double black = 0, white = 0;
+        int nblack = 0, nwhite = 0;
+        for (int k = 0; k < klo; ++k, ++nblack) black += prof[k];
+        for (int k = khi + 1; k < steps; ++k, ++nwhite) white += prof[k];
+        black = nblack > 0 ? black / nblack : prof[0];
+        white = nwhite > 0 ? white / nwhite : prof[steps - 1];
+        if (white - black < 50) continue;
+        double area = 0;
+        for (int k = klo; k < khi; ++k) area += 0.5 * (prof[k] + prof[k + 1]);
+        area = (area * kStep - black * (khi - klo) * kStep) / (white - black);
+        const double s_edge = s0 + khi * kStep - area;
+        if (std::abs(s_edge - s_cross) > 0.75) continue;
+        s_cross = s_edge;
         // The edge point, in the space where edges are straight, in the edge's frame.
         const Eigen::Vector2d q = map.Straighten(base + s_cross * nrm) - map.Straighten(a);
         ts.emplace_back(q.dot(d), q.dot(nrm));

@@ -41,6 +41,7 @@ PeerBaseline RunOpenCvBaseline(const CalibObject& object,
     const double cx = init.intrinsics.cx_px;
     std::vector<std::vector<cv::Point3f>> obj;
     std::vector<std::vector<cv::Point2f>> img;
+    std::vector<int> frame_ids;
     for (const auto& f : frames) {
       if (f.views[v].size() < 6) continue;
       std::vector<cv::Point3f> o;
@@ -55,25 +56,92 @@ PeerBaseline RunOpenCvBaseline(const CalibObject& object,
       }
       obj.push_back(o);
       img.push_back(p);
+      frame_ids.push_back(f.frame_index);
+    }
+    // cv::calibrateCamera starts each frame's pose with its own linear estimate (the one
+    // cv::solvePnP's SOLVEPNP_ITERATIVE uses), which fails on some frames of a few points on
+    // two planes (on the synthetic sequence, 12 corners on two faces: the whole fit then
+    // ends above 100 px RMS). Such frames are left out of the baseline and counted.
+    {
+      const cv::Matx33d k0(init.intrinsics.fx_px, 0, cx, 0, init.intrinsics.fy_px,
+                           init.intrinsics.cy_px, 0, 0, 1);
+      size_t keep = 0;
+      for (size_t i = 0; i < obj.size(); ++i) {
+        cv::Mat rvec, tvec;
+        bool ok = false;
+        try {
+          ok = cv::solvePnP(obj[i], img[i], k0, cv::noArray(), rvec, tvec, false,
+                            cv::SOLVEPNP_ITERATIVE);
+        } catch (const cv::Exception&) {
+          ok = false;
+        }
+        double se = 0;
+        if (ok) {
+          std::vector<cv::Point2f> back;
+          cv::projectPoints(obj[i], rvec, tvec, k0, cv::noArray(), back);
+          for (size_t j = 0; j < back.size(); ++j) {
+            const cv::Point2f d = back[j] - img[i][j];
+            se += d.dot(d);
+          }
+        }
+        if (!ok || std::sqrt(se / static_cast<double>(obj[i].size())) > 5.0) {
+          b.frames_left_out[v].push_back(frame_ids[i]);
+          continue;
+        }
+        obj[keep] = obj[i];
+        img[keep] = img[i];
+        ++keep;
+      }
+      obj.resize(keep);
+      img.resize(keep);
     }
     if (obj.size() < 2) {
       b.message = std::string(ViewName(static_cast<View>(v))) + " view: fewer than 2 frames";
       return b;
     }
-    cv::Matx33d k(init.intrinsics.fx_px, 0, cx, 0, init.intrinsics.fy_px, init.intrinsics.cy_px, 0,
-                  0, 1);
-    cv::Mat dist = cv::Mat::zeros(5, 1, CV_64F);
-    std::vector<cv::Mat> rvecs, tvecs;
-    try {
-      b.rms_px[v] = cv::calibrateCamera(
-          obj, img, cv::Size(sensor.width_px, sensor.height_px), k, dist, rvecs, tvecs,
-          cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
-          cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
-    } catch (const cv::Exception& e) {
-      b.message = std::string("cv::calibrateCamera failed: ") + e.what();
-      return b;
+    // From the linear DLT's intrinsics, as a user would start it; if OpenCV's
+    // Levenberg-Marquardt fails or diverges from there (an RMS over 10 times ours), again
+    // from our fitted camera, so that the two minima can still be compared. The report
+    // says which start gave the figures.
+    const double ours = result.Used().rms_px[v];
+    auto run = [&](const Intrinsics& start, double& rms, double& fx, std::string& why) {
+      const double ccx = mirrored ? 2 * cx - start.cx_px : start.cx_px;
+      cv::Matx33d k(start.fx_px, 0, ccx, 0, start.fy_px, start.cy_px, 0, 0, 1);
+      cv::Mat dist = cv::Mat::zeros(5, 1, CV_64F);
+      dist.at<double>(0) = start.k1;
+      dist.at<double>(1) = start.k2;
+      dist.at<double>(2) = start.p1;  // x -> -x keeps p1 and turns p2's sign
+      dist.at<double>(3) = mirrored ? -start.p2 : start.p2;
+      std::vector<cv::Mat> rvecs, tvecs;
+      try {
+        rms = cv::calibrateCamera(
+            obj, img, cv::Size(sensor.width_px, sensor.height_px), k, dist, rvecs, tvecs,
+            cv::CALIB_USE_INTRINSIC_GUESS | cv::CALIB_FIX_K3,
+            cv::TermCriteria(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 100, 1e-12));
+      } catch (const cv::Exception& e) {
+        why = e.what();
+        return false;
+      }
+      fx = k(0, 0);
+      if (!(rms <= 10 * ours)) {
+        why = "ended at " + Fmt("%.3f", rms) + " px RMS";
+        return false;
+      }
+      return true;
+    };
+    std::string why;
+    const std::string view_name = ViewName(static_cast<View>(v));
+    if (!run(init.intrinsics, b.rms_px[v], b.fx_px[v], why)) {
+      b.start[v] = "from the linear guess it failed (" + why + "); from our fitted camera";
+      std::string why2;
+      if (!run(result.Used().cameras[v].intrinsics, b.rms_px[v], b.fx_px[v], why2)) {
+        b.message = view_name + " view: cv::calibrateCamera failed from the linear guess (" + why +
+                    ") and from our fitted camera (" + why2 + ")";
+        return b;
+      }
+    } else {
+      b.start[v] = "from the linear guess";
     }
-    b.fx_px[v] = k(0, 0);
   }
   b.milliseconds =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -184,7 +252,15 @@ void WriteCalibrationReport(const std::filesystem::path& dir, const CalibrationR
     md << "RMS front " << Fmt("%.4f", baseline.rms_px[0]) << " px, profile "
        << Fmt("%.4f", baseline.rms_px[1]) << " px; fx " << Fmt("%.2f", baseline.fx_px[0]) << " / "
        << Fmt("%.2f", baseline.fx_px[1]) << " px; " << Fmt("%.1f", baseline.milliseconds)
-       << " ms. It calibrates each view alone (no mirror, no shared camera).\n\n";
+       << " ms (front " << baseline.start[0] << ", profile " << baseline.start[1]
+       << "). It calibrates each view alone (no mirror, no shared camera).";
+    for (int v = 0; v < 2; ++v) {
+      if (baseline.frames_left_out[v].empty()) continue;
+      md << " " << ViewName(static_cast<View>(v)) << " view: frames";
+      for (int f : baseline.frames_left_out[v]) md << " " << f;
+      md << " left out (OpenCV's own initial pose failed on them).";
+    }
+    md << "\n\n";
   } else {
     md << "Not run: " << baseline.message << "\n\n";
   }

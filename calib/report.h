@@ -25,6 +25,11 @@ struct PeerBaseline {
   std::string message;             // why not, if it did not run
   std::array<double, 2> rms_px{};  // its reported RMS per view (2D distance)
   std::array<double, 2> fx_px{};
+  /// Per view, where its Levenberg-Marquardt started ("from the linear guess", or from our
+  /// fitted camera when it failed from there, with why).
+  std::array<std::string, 2> start;
+  /// Per view, the frames left out because OpenCV's own initial pose failed on them.
+  std::array<std::vector<int>, 2> frames_left_out;
   double milliseconds = 0;
 };
 

@@ -339,12 +339,20 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
     };
     // The surface at every pixel corner: a pixel whose four corners agree lies inside one
     // uniform patch (every feature spans several pixels); the others straddle an edge and
-    // are integrated with ss^2 samples in an n-rooks pattern (all x and all y offsets
-    // distinct), so that an edge nearly aligned with the pixel grid is located to
-    // 1/ss^2 px instead of 1/ss.
+    // are integrated over a Fibonacci lattice of at least ss^2 samples. A rank-1 lattice
+    // with Fibonacci generator has no short vector in any direction (its rows of samples
+    // are at most 0.11 px apart for 89 samples). (A regular ss x ss grid locates an
+    // axis-aligned edge to 1/ss px only; the n-rooks lattice (q, (2 ss + 1) q) mod ss^2
+    // fixes the axes but leaves rows of samples 0.18 px apart along the diagonals, which
+    // biased the corners of markers seen at 45 degrees by up to 0.05 px.)
     std::vector<double> corner_value(grid.size());
     for (size_t g = 0; g < grid.size(); ++g) corner_value[g] = shade(grid[g]);
-    const int samples = ss * ss;
+    int samples = 1, generator = 1;  // consecutive Fibonacci numbers
+    while (samples < ss * ss) {
+      const int next = samples + generator;
+      generator = samples;
+      samples = next;
+    }
     for (int y = y0; y <= y1; ++y) {
       double* row = image.ptr<double>(y);
       for (int x = x0; x <= x1; ++x) {
@@ -362,7 +370,7 @@ cv::Mat RenderCalibrationFrame(const CalibrationScene& scene, int frame,
         double sum = 0;
         for (int q = 0; q < samples; ++q) {
           const double fx = (q + 0.5) / samples;
-          const double fy = ((q * (2 * ss + 1)) % samples + 0.5) / samples;
+          const double fy = (static_cast<int64_t>(q) * generator % samples + 0.5) / samples;
           const Eigen::Vector2d n =
               (1 - fy) * ((1 - fx) * n00 + fx * n10) + fy * ((1 - fx) * n01 + fx * n11);
           sum += shade(n);

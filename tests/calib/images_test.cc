@@ -79,7 +79,10 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 /// residuals). Printed beside it: how much of the detection error is the noise's (noisy -
 /// noise-free detection of the same frame) and how much is deterministic (noise-free
 /// detection - truth: the detector's and the renderer's own bias).
-void CheckFloor(const RenderedRun& run, const ModelFit& fit, const char* label) {
+/// `noise_floor_ratio`: the bound on RMS / (noise-only floor) - 1 the object must meet (the
+/// issue's criterion: within 10 %), or a negative value where it is not met and only printed.
+void CheckFloor(const RenderedRun& run, const ModelFit& fit, const char* label,
+                double noise_floor_ratio) {
   using Key = std::tuple<int, int, int>;
   std::map<Key, Eigen::Vector2d> truth, clean;
   for (const auto& f : run.scene.truth) {
@@ -128,6 +131,10 @@ void CheckFloor(const RenderedRun& run, const ModelFit& fit, const char* label) 
         std::sqrt(se_bias[v] / std::max(1, nb[v])), fit.rms_px[v] / floor,
         fit.rms_px[v] / (noise_rms * shrink));
     EXPECT_NEAR(fit.rms_px[v] / floor, 1.0, 0.10) << label << " view " << v;
+    if (noise_floor_ratio > 0) {
+      EXPECT_NEAR(fit.rms_px[v] / (noise_rms * shrink), 1.0, noise_floor_ratio)
+          << label << " view " << v;
+    }
   }
 }
 
@@ -149,10 +156,13 @@ testing::PointErrors VolumeError(const MirrorRig& rig, const std::array<ViewCame
   return testing::ComparePoints(est, truth);
 }
 
-void CheckMustShow(const RenderedRun& run, const char* label) {
+/// The targets. `meets_all`: the coded object meets every one; the dots object does
+/// not reach the noise-only floor within 10 % nor 0.05 mm in the camera frame (its
+/// centroids' own bias, docs/calibration.md), and is held to what it reaches.
+void CheckMustShow(const RenderedRun& run, const char* label, bool meets_all) {
   const CalibrationResult& r = run.result;
   EXPECT_EQ(r.used, "mirror") << r.choice_reason;
-  CheckFloor(run, r.mirror, label);
+  CheckFloor(run, r.mirror, label, meets_all ? 0.10 : -1);
   const double angle = AngleDeg(r.mirror_in_cam.normal, run.scene.rig.mirror_in_world.normal);
   std::printf("%s mirror normal error %.5f deg (sigma %.5f), offset error %.4f mm\n", label, angle,
               r.mirror_normal_sigma_deg,
@@ -167,24 +177,31 @@ void CheckMustShow(const RenderedRun& run, const char* label) {
   // the mirror constrain the geometry the two DLTs leave free. (After alignment both are
   // at the 2 micrometre level, below what this test can rank.)
   EXPECT_LE(em.raw_rms_mm, ed.raw_rms_mm);
-  EXPECT_LT(em.raw_rms_mm, 0.3);
+  EXPECT_LT(em.raw_rms_mm, meets_all ? 0.05 : 0.1);
   // The peer baseline runs on the same inliers; with its own camera per view (more freedom
   // than the mirror model) its RMS can be at most slightly below ours.
   const PeerBaseline b = RunOpenCvBaseline(run.scene.object, run.detected, r, Intrinsics{});
   ASSERT_TRUE(b.ran) << b.message;
-  std::printf("%s OpenCV calibrateCamera RMS front %.4f, profile %.4f px (%.1f ms)\n", label,
-              b.rms_px[0], b.rms_px[1], b.milliseconds);
+  std::printf(
+      "%s OpenCV calibrateCamera RMS front %.4f, profile %.4f px (%.1f ms; frames left out "
+      "where its own initial pose failed: %zu front, %zu profile; front %s, profile %s)\n",
+      label, b.rms_px[0], b.rms_px[1], b.milliseconds, b.frames_left_out[0].size(),
+      b.frames_left_out[1].size(), b.start[0].c_str(), b.start[1].c_str());
+  for (int v = 0; v < 2; ++v) {
+    EXPECT_LE(b.frames_left_out[v].size(), run.detected.size() / 4) << v;
+    EXPECT_EQ(b.start[v], "from the linear guess") << v;
+  }
   for (int v = 0; v < 2; ++v) EXPECT_GT(b.rms_px[v], 0.8 * r.mirror.rms_px[v]) << v;
 }
 
 TEST(RenderedSequence, CodedObjectMeetsTheTargets) {
   const RenderedRun run = Render(DetectionKind::kAruco, 12);
-  CheckMustShow(run, "aruco");
+  CheckMustShow(run, "aruco", true);
 }
 
 TEST(RenderedSequence, DotObjectMeetsTheTargets) {
   const RenderedRun run = Render(DetectionKind::kDots, 12);
-  CheckMustShow(run, "dots");
+  CheckMustShow(run, "dots", false);
   // Seeds were off by up to 1 px: every snapped dot is far closer to the truth.
   EXPECT_LT(run.result.mirror.rms_px[0], 0.05);
 }
