@@ -64,6 +64,61 @@ cv::Mat FitAffine(const std::vector<Eigen::Vector2d>& src,
   return m;
 }
 
+// Fills a polygon (pixel coordinates of `image`, even-odd rule) with `colour`, blending each
+// pixel by the fraction of it the polygon covers: 16 sub-rows per pixel row, the horizontal
+// overlap of each span computed exactly. (cv::fillPoly with LINE_AA draws an anti-aliased
+// outline around the filled interior, which grows the polygon by about 0.7 px; the lips'
+// truth needs their edges where the outline says.)
+void FillPolygonCoverage(cv::Mat& image, const std::vector<Eigen::Vector2d>& pts,
+                         const cv::Scalar& colour) {
+  if (pts.size() < 3) return;
+  constexpr int kSub = 16;
+  double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
+  for (const auto& p : pts) {
+    x0 = std::min(x0, p.x());
+    y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x());
+    y1 = std::max(y1, p.y());
+  }
+  const cv::Rect box =
+      cv::Rect(static_cast<int>(std::floor(x0)) - 1, static_cast<int>(std::floor(y0)) - 1,
+               static_cast<int>(std::ceil(x1 - x0)) + 3, static_cast<int>(std::ceil(y1 - y0)) + 3) &
+      cv::Rect(0, 0, image.cols, image.rows);
+  if (box.area() == 0) return;
+  cv::Mat cover(box.size(), CV_64F, cv::Scalar(0));
+  std::vector<double> xs;
+  const size_t n = pts.size();
+  for (int j = 0; j < box.height * kSub; ++j) {
+    const double y = box.y - 0.5 + (j + 0.5) / kSub;
+    xs.clear();
+    for (size_t k = 0; k < n; ++k) {
+      const Eigen::Vector2d& a = pts[k];
+      const Eigen::Vector2d& b = pts[(k + 1) % n];
+      if ((a.y() <= y && y < b.y()) || (b.y() <= y && y < a.y()))
+        xs.push_back(a.x() + (y - a.y()) * (b.x() - a.x()) / (b.y() - a.y()));
+    }
+    std::sort(xs.begin(), xs.end());
+    double* row = cover.ptr<double>(j / kSub);
+    for (size_t k = 0; k + 1 < xs.size(); k += 2) {
+      const double xl = xs[k] - box.x, xr = xs[k + 1] - box.x;
+      const int u0 = std::max(0, static_cast<int>(std::floor(xl + 0.5)));
+      const int u1 = std::min(box.width - 1, static_cast<int>(std::floor(xr + 0.5)));
+      for (int u = u0; u <= u1; ++u)
+        row[u] += std::max(0.0, std::min(xr, u + 0.5) - std::max(xl, u - 0.5)) / kSub;
+    }
+  }
+  for (int v = 0; v < box.height; ++v) {
+    cv::Vec3b* row = image.ptr<cv::Vec3b>(box.y + v) + box.x;
+    const double* c = cover.ptr<double>(v);
+    for (int u = 0; u < box.width; ++u) {
+      const double a = std::min(1.0, c[u]);
+      if (a <= 0) continue;
+      for (int k = 0; k < 3; ++k)
+        row[u][k] = cv::saturate_cast<uchar>((1 - a) * row[u][k] + a * colour[k]);
+    }
+  }
+}
+
 }  // namespace
 
 calib::MirrorRig DefaultRig(int width_px, int height_px) {
@@ -223,7 +278,7 @@ void SceneRenderer::RenderHead(cv::Mat& image, const JawMotion* jaw, const cv::R
   const Eigen::Matrix3d world_from_cam = rig_.cam_from_world.rotation.transpose();
   const Eigen::Matrix3d mirror = rig_.mirror_in_world.ReflectionLinear();
   const Eigen::Vector3d light_head = head_from_world.rotation * light_in_world_;
-  const cv::Vec3d skin(128, 150, 200);  // BGR
+  const cv::Vec3d skin(options_.skin_bgr[0], options_.skin_bgr[1], options_.skin_bgr[2]);
   const Eigen::Vector3d bound_centre(-60, 0, -10);
   const double bound_radius = 190;
   cv::parallel_for_(cv::Range(rect.y, rect.y + rect.height), [&](const cv::Range& rows) {
@@ -420,17 +475,13 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
         for (int i = n / 2; i < n; ++i) push(loop[i]);
         for (int i = 0; i <= n / 2; ++i) push(loop[n + i]);
       }
-      return ToFixedPoint(pts, kShift);
+      return pts;
     };
     const bool near_half = view == calib::View::kProfile;
     const auto outer = project_all(a.outer_outline, near_half);
     const auto inner = project_all(a.inner_outline, near_half);
-    cv::fillPoly(region, std::vector<std::vector<cv::Point>>{outer}, lip_colour, cv::LINE_AA,
-                 kShift);
-    if (truth.measures.lip_hei > 0) {
-      cv::fillPoly(region, std::vector<std::vector<cv::Point>>{inner}, mouth_colour, cv::LINE_AA,
-                   kShift);
-    }
+    FillPolygonCoverage(region, outer, lip_colour);
+    if (truth.measures.lip_hei > 0) FillPolygonCoverage(region, inner, mouth_colour);
     // Splint frame: bars between the markers.
     std::vector<Eigen::Vector2d> sp;
     for (const auto& h : a.splint) {

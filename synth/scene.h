@@ -55,6 +55,8 @@ struct SceneOptions {
   // The jaw-chin skin follows the jaw (the lower face is re-rendered once per bucket of
   // 1.5 degrees of jaw rotation and 1 mm of advance, then cached); false: a static head.
   bool moving_jaw = true;
+  // Skin colour (B, G, R) before shading and texture; e.g. {70, 90, 130} for a darker skin.
+  std::array<double, 3> skin_bgr{128, 150, 200};
   std::vector<Occlusion> occlusions;
 };
 
