@@ -169,10 +169,21 @@ LipStatus CoarseScan(const cv::Mat& bgr, const Key& key, const LipOptions& o,
     *why = "the key finds " + std::to_string(*key_area) + " px: no lips";
     return LipStatus::kMaskEmpty;
   }
-  *box = cv::Rect(region.x + stats.at<int>(best, cv::CC_STAT_LEFT) * step,
-                  region.y + stats.at<int>(best, cv::CC_STAT_TOP) * step,
-                  stats.at<int>(best, cv::CC_STAT_WIDTH) * step,
-                  stats.at<int>(best, cv::CC_STAT_HEIGHT) * step);
+  // With the other lip when the opening parts them: blobs of similar size above or below.
+  auto box_of = [&](int l) {
+    return cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
+                    stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
+  };
+  const cv::Rect main_box = box_of(best);
+  const int reach = std::max(main_box.height, main_box.width / 2);
+  const cv::Rect near(main_box.x, main_box.y - reach, main_box.width, main_box.height + 2 * reach);
+  cv::Rect u = main_box;
+  for (int l = 1; l < n; ++l)
+    if (l != best &&
+        stats.at<int>(l, cv::CC_STAT_AREA) >= 0.15 * stats.at<int>(best, cv::CC_STAT_AREA) &&
+        (box_of(l) & near).area() > 0)
+      u |= box_of(l);
+  *box = cv::Rect(region.x + u.x * step, region.y + u.y * step, u.width * step, u.height * step);
   return LipStatus::kOk;
 }
 
@@ -225,56 +236,96 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
     *why = "the key pixels have no chroma along the key colour";
     return LipStatus::kFitFailed;
   }
-  // Region: key pixels above half the lip level, and dark pixels.
+  // The lips: key pixels above half the lip level, closed by a 5 px disc; the largest such
+  // region and those of similar size beside it (the two lips, when the opening parts them);
+  // with the dark pixels within their convex hull (the opening), closed again (across the
+  // opening's thin tips at the commissures) and filled.
   const float half = static_cast<float>(0.5 * w.lip_level);
-  const float dark_max = static_cast<float>(o.dark_fraction * lip_sum);
-  cv::Mat u(roi.size(), CV_8U);
-  w.dark.create(roi.size(), CV_8U);
+  cv::Mat lipm(roi.size(), CV_8U);
   for (int j = 0; j < roi.height; ++j) {
     const uchar* km = keym.ptr<uchar>(j);
     const float* fr = w.f.ptr<float>(j);
-    const float* sr = sum.ptr<float>(j);
-    uchar* ur = u.ptr<uchar>(j);
-    uchar* dr = w.dark.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) {
-      const bool lip = km[i] && fr[i] > half;
-      const bool dk = !lip && sr[i] < dark_max;
-      dr[i] = dk ? 255 : 0;
-      ur[i] = lip || dk ? 255 : 0;
-    }
+    uchar* lr = lipm.ptr<uchar>(j);
+    for (int i = 0; i < roi.width; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
   }
+  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
+  cv::Mat closed;
+  cv::morphologyEx(lipm, closed, cv::MORPH_CLOSE, disc);
   cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(u, labels, stats, centroids, 8, CV_32S);
-  std::vector<int> key_in(static_cast<size_t>(n), 0);
-  for (int j = 0; j < roi.height; ++j) {
-    const int* lr = labels.ptr<int>(j);
-    const uchar* km = keym.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i)
-      if (km[i]) ++key_in[static_cast<size_t>(lr[i])];
-  }
+  const int n = cv::connectedComponentsWithStats(closed, labels, stats, centroids, 8, CV_32S);
   int best = -1;
   for (int l = 1; l < n; ++l)
-    if (best < 0 || key_in[static_cast<size_t>(l)] > key_in[static_cast<size_t>(best)]) best = l;
-  if (best < 0 || key_in[static_cast<size_t>(best)] < o.min_area_px) {
+    if (best < 0 || stats.at<int>(l, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA))
+      best = l;
+  if (best < 0 || stats.at<int>(best, cv::CC_STAT_AREA) < o.min_area_px) {
     *why = "no lip region of at least " + std::to_string(o.min_area_px) + " px";
     return LipStatus::kMaskEmpty;
   }
-  const int bx = stats.at<int>(best, cv::CC_STAT_LEFT), by = stats.at<int>(best, cv::CC_STAT_TOP);
-  const int bw = stats.at<int>(best, cv::CC_STAT_WIDTH),
-            bh = stats.at<int>(best, cv::CC_STAT_HEIGHT);
-  *touches = bx <= 0 || by <= 0 || bx + bw >= roi.width || by + bh >= roi.height;
-  if (stats.at<int>(best, cv::CC_STAT_AREA) > o.max_area_fraction * w.region.area() ||
-      bw > o.max_width_fraction * w.region.width) {
-    *why = "the lip region takes " + std::to_string(stats.at<int>(best, cv::CC_STAT_AREA)) +
-           " px, " + std::to_string(bw) + " px wide: far more than lips";
+  auto box_of = [&](int l) {
+    return cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
+                    stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
+  };
+  const cv::Rect main_box = box_of(best);
+  const int reach = std::max(main_box.height, main_box.width / 2);
+  const cv::Rect near(main_box.x, main_box.y - reach, main_box.width, main_box.height + 2 * reach);
+  std::vector<uchar> selected(static_cast<size_t>(n), 0);
+  for (int l = 1; l < n; ++l)
+    selected[static_cast<size_t>(l)] =
+        l == best ||
+        (stats.at<int>(l, cv::CC_STAT_AREA) >= 0.15 * stats.at<int>(best, cv::CC_STAT_AREA) &&
+         (box_of(l) & near).area() > 0);
+  cv::Mat sel(roi.size(), CV_8U);
+  std::vector<cv::Point> sel_pts;
+  for (int j = 0; j < roi.height; ++j) {
+    const int* lr = labels.ptr<int>(j);
+    uchar* sr = sel.ptr<uchar>(j);
+    for (int i = 0; i < roi.width; ++i) {
+      sr[i] = selected[static_cast<size_t>(lr[i])] ? 255 : 0;
+      if (sr[i] && (i == 0 || !selected[static_cast<size_t>(lr[i - 1])] || i + 1 == roi.width ||
+                    !selected[static_cast<size_t>(lr[i + 1])]))
+        sel_pts.emplace_back(i, j);
+    }
+  }
+  std::vector<cv::Point> hull;
+  cv::convexHull(sel_pts, hull);
+  cv::Mat hull_mask = cv::Mat::zeros(roi.size(), CV_8U);
+  cv::fillConvexPoly(hull_mask, hull, cv::Scalar(255));
+  const float dark_max = static_cast<float>(o.dark_fraction * lip_sum);
+  w.dark.create(roi.size(), CV_8U);
+  cv::Mat u(roi.size(), CV_8U);
+  for (int j = 0; j < roi.height; ++j) {
+    const uchar* lr = lipm.ptr<uchar>(j);
+    const uchar* hr = hull_mask.ptr<uchar>(j);
+    const uchar* sr = sel.ptr<uchar>(j);
+    const float* br = sum.ptr<float>(j);
+    uchar* dr = w.dark.ptr<uchar>(j);
+    uchar* ur = u.ptr<uchar>(j);
+    for (int i = 0; i < roi.width; ++i) {
+      dr[i] = hr[i] && !lr[i] && br[i] < dark_max ? 255 : 0;
+      ur[i] = sr[i] || dr[i] ? 255 : 0;
+    }
+  }
+  cv::morphologyEx(u, u, cv::MORPH_CLOSE, disc);
+  {
+    std::vector<std::vector<cv::Point>> outer;
+    cv::findContours(u, outer, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+    size_t big = 0;
+    for (size_t c = 1; c < outer.size(); ++c)
+      if (cv::contourArea(outer[c]) > cv::contourArea(outer[big])) big = c;
+    w.lips = cv::Mat::zeros(roi.size(), CV_8U);
+    if (!outer.empty())
+      cv::drawContours(w.lips, outer, static_cast<int>(big), cv::Scalar(255), cv::FILLED);
+  }
+  w.dark &= w.lips;
+  const cv::Rect ub = cv::boundingRect(w.lips);
+  *touches = ub.x <= 0 || ub.y <= 0 || ub.br().x >= roi.width || ub.br().y >= roi.height;
+  const int u_area = cv::countNonZero(w.lips);
+  if (u_area > o.max_area_fraction * w.region.area() ||
+      ub.width > o.max_width_fraction * w.region.width) {
+    *why = "the lip region takes " + std::to_string(u_area) + " px, " + std::to_string(ub.width) +
+           " px wide: far more than lips";
     return LipStatus::kMaskCoversFace;
   }
-  w.lips = labels == best;
-  w.dark &= w.lips;
-  // Close the pinch at the commissures, where the opening meets the skin through a gap
-  // thinner than the blur: the outer contour must not run into the opening.
-  cv::morphologyEx(w.lips, w.lips, cv::MORPH_CLOSE,
-                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
   // The opening's level: median over dark pixels whose 4 neighbours are dark too.
   std::vector<float> mv;
   w.dark_px = 0;
@@ -468,10 +519,16 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         box = prev->lips_box;
       }
       const int m = options.roi_margin_px;
-      w.roi = cv::Rect(box.x - m, box.y - m, box.width + 2 * m, box.height + 2 * m) & w.region;
+      // Vertically, room for the jaw to open or close by half the lips' height.
+      const int mv = cold ? m : std::max(m, box.height / 2);
+      w.roi = cv::Rect(box.x - m, box.y - mv, box.width + 2 * m, box.height + 2 * mv) & w.region;
       int key_area = 0;
       st = SegmentRoi(bgr, key, options, prev, w, &touches, &key_area, &why);
-      if (!cold) vr.key_area_px = key_area;
+      if (!cold) {
+        vr.key_area_px = key_area;
+        // Half the lips lost from the window (a lip left it): scan the region.
+        if (st == LipStatus::kOk && key_area < prev->key_area_px / 2) continue;
+      }
       const bool at_region_border = w.roi == w.region;
       if (st == LipStatus::kOk && touches && !at_region_border) {
         // The lips moved out of the window (or it was too small): scan the region.
@@ -855,8 +912,11 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         Eigen::Vector3d(k == 3 ? x13 : d_lower.At(sl), yl, z_at(ly, lz, yl));
   }
   // Inner contours: depth scaled from the outer one toward the opening's front edge.
-  const double x_in_u = std::isnan(x_open) ? x05 - 2.0 : std::min(x_open, x05);
-  const double x_in_l = std::isnan(x_open) ? x13 - 1.5 : std::min(x_open, x13);
+  // (An opening seen far behind the lips' front edge is not its front edge: the profile
+  // shows only a sliver of it.)
+  const bool open_ok = !std::isnan(x_open) && x_open > x05 - 6.0;
+  const double x_in_u = open_ok ? std::min(x_open, x05) : x05 - 2.0;
+  const double x_in_l = open_ok ? std::min(x_open, x13) : x13 - 1.5;
   auto inner_depth = [&](const Depth& d, double x_mid_outer, double x_mid_inner, double s) {
     const double span = x_mid_outer - x_corner;
     if (std::abs(span) < 1e-6) return x_mid_inner;
@@ -887,9 +947,8 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
       }
     }
     if (us.size() < 5) {
-      if (std::getenv("LIPDBG"))
-        std::fprintf(stderr, "band y=%.2f u0=%d cols=%zu a=%.2f b=%.2f\n", y, u0, us.size(), a->y(),
-                     b->y());
+      std::fprintf(stderr, "band y=%.2f u0=%d cols=%zu a=%.2f b=%.2f\n", y, u0, us.size(), a->y(),
+                   b->y());
       return false;
     }
     const auto ct = FitPoly(us, tops, 2, u0), cb = FitPoly(us, bots, 2, u0);

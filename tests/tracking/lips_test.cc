@@ -159,3 +159,99 @@ TEST(Lips, MeasuresMatchTheTruthOnRenderedFrames) {
 
 }  // namespace
 }  // namespace artiface::tracking
+
+namespace artiface::tracking {
+namespace {
+
+TEST(Lips, LightingDriftAndDarkerSkinKeepTheBound) {
+  synth::SceneOptions options;
+  options.seed = 5;
+  options.effects.lighting_drift_amplitude = 0.2;  // gain 0.8 .. 1.2
+  options.effects.lighting_drift_period_frames = 40;
+  options.skin_bgr = {70, 92, 135};  // a darker, browner skin than the default 128, 150, 200
+  const Errors e = MeasureSession(options, "20 % lighting drift, darker skin", 3);
+  EXPECT_EQ(e.failed, 0);
+  EXPECT_GT(e.open_frames, 10);
+  EXPECT_LE(e.pro_top, 0.1);
+  EXPECT_LE(e.lip_hei, 0.1);
+  EXPECT_LE(e.lip_top, 0.1);
+}
+
+TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
+  synth::SceneOptions options;
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
+  const auto cameras = calib::ViewCamerasOf(scene.rig());
+  const std::array<cv::Rect, 2> regions{RegionRect(scene.rig(), calib::View::kFront),
+                                        RegionRect(scene.rig(), calib::View::kProfile)};
+  const auto frames = TestFrames();
+  cv::Mat bgr;
+  const synth::FrameTruth truth = scene.Render(4, frames[2], bgr);
+  LipOptions right;
+  EXPECT_EQ(MeasureLips(bgr, cameras, regions, truth.world_from_head, right).status,
+            LipStatus::kOk);
+  // A key on the skin's colour: the mask covers the face.
+  LipOptions skin;
+  skin.key_bgr = {128, 150, 200};
+  const LipResult on_skin = MeasureLips(bgr, cameras, regions, truth.world_from_head, skin);
+  EXPECT_EQ(on_skin.status, LipStatus::kMaskCoversFace) << on_skin.message;
+  std::printf("key on the skin colour: %s (%s)\n", LipStatusName(on_skin.status),
+              on_skin.message.c_str());
+  // A green key: nothing.
+  LipOptions green;
+  green.key_bgr = {40, 200, 60};
+  const LipResult none = MeasureLips(bgr, cameras, regions, truth.world_from_head, green);
+  EXPECT_EQ(none.status, LipStatus::kMaskEmpty) << none.message;
+  std::printf("green key: %s (%s)\n", LipStatusName(none.status), none.message.c_str());
+  // A key far too wide takes the face with the lips.
+  LipOptions wide = right;
+  wide.key_chroma_radius = 0.45;
+  const LipResult too_wide = MeasureLips(bgr, cameras, regions, truth.world_from_head, wide);
+  EXPECT_EQ(too_wide.status, LipStatus::kMaskCoversFace) << too_wide.message;
+  // The lips out of the picture (a frame of skin only): empty.
+  cv::Mat no_lips = bgr.clone();
+  for (int v = 0; v < 2; ++v) {
+    const cv::Rect box = MeasureLips(bgr, cameras, regions, truth.world_from_head, right)
+                             .views[static_cast<size_t>(v)]
+                             .lips_box;
+    no_lips(box).setTo(cv::Scalar(120, 140, 185));
+  }
+  EXPECT_EQ(MeasureLips(no_lips, cameras, regions, truth.world_from_head, right).status,
+            LipStatus::kMaskEmpty);
+  // A grey key has no chroma: bad input.
+  LipOptions grey;
+  grey.key_bgr = {120, 120, 120};
+  EXPECT_THROW(MeasureLips(bgr, cameras, regions, truth.world_from_head, grey), InputError);
+}
+
+TEST(Lips, TheSearchWindowGivesTheColdStartsResult) {
+  synth::SceneOptions options;
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
+  const auto cameras = calib::ViewCamerasOf(scene.rig());
+  const std::array<cv::Rect, 2> regions{RegionRect(scene.rig(), calib::View::kFront),
+                                        RegionRect(scene.rig(), calib::View::kProfile)};
+  const auto frames = TestFrames();
+  cv::Mat a, b;
+  const synth::FrameTruth ta = scene.Render(10, frames[5], a);
+  const synth::FrameTruth tb = scene.Render(11, frames[6], b);
+  const LipResult first = MeasureLips(a, cameras, regions, ta.world_from_head, LipOptions{});
+  ASSERT_EQ(first.status, LipStatus::kOk);
+  const LipResult locked =
+      MeasureLips(b, cameras, regions, tb.world_from_head, LipOptions{}, &first);
+  const LipResult cold = MeasureLips(b, cameras, regions, tb.world_from_head, LipOptions{});
+  ASSERT_EQ(locked.status, LipStatus::kOk);
+  ASSERT_EQ(cold.status, LipStatus::kOk);
+  EXPECT_LT(locked.views[0].roi.area(), regions[0].area() / 8);
+  EXPECT_NEAR(locked.pro_top, cold.pro_top, 1e-6);
+  EXPECT_NEAR(locked.lip_hei, cold.lip_hei, 1e-6);
+  EXPECT_NEAR(locked.lip_top, cold.lip_top, 1e-6);
+  // Lips far from the previous window: found again by the scan.
+  LipResult moved = first;
+  for (auto& v : moved.views) v.lips_box.x -= 150;
+  const LipResult found =
+      MeasureLips(b, cameras, regions, tb.world_from_head, LipOptions{}, &moved);
+  ASSERT_EQ(found.status, LipStatus::kOk) << found.message;
+  EXPECT_NEAR(found.lip_top, cold.lip_top, 1e-6);
+}
+
+}  // namespace
+}  // namespace artiface::tracking
