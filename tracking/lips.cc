@@ -946,11 +946,7 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         bots.push_back(bt);
       }
     }
-    if (us.size() < 5) {
-      std::fprintf(stderr, "band y=%.2f u0=%d cols=%zu a=%.2f b=%.2f\n", y, u0, us.size(), a->y(),
-                   b->y());
-      return false;
-    }
+    if (us.size() < 5) return false;
     const auto ct = FitPoly(us, tops, 2, u0), cb = FitPoly(us, bots, 2, u0);
     if (!ct || !cb) return false;
     auto solve = [&](double x, const Eigen::VectorXd& curve, double z0) -> std::optional<double> {
