@@ -653,12 +653,19 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
   // The opening's front edge (rough: its most anterior pixels), for the inner points' depth.
   double x_open = kNaN;
   if (pw.dark_px >= 3) {
+    // The last dark pixel of each row and column in the direction of the head's +x.
+    const Eigen::Vector3d ax = world_from_head * Eigen::Vector3d(10, 0, 0);
+    const Eigen::Vector3d a0 = world_from_head * Eigen::Vector3d(0, 0, 0);
+    const auto pa = prof_cam.Project(ax), p0 = prof_cam.Project(a0);
+    const bool right = !pa || !p0 || pa->x() >= p0->x();
     for (int j = 0; j < pw.dark.rows; ++j)
-      for (int i = 0; i < pw.dark.cols; ++i) {
+      for (int step = 0; step < pw.dark.cols; ++step) {
+        const int i = right ? pw.dark.cols - 1 - step : step;
         if (!pw.dark.at<uchar>(j, i)) continue;
         const auto p = OnPlane(
             RayOf(prof_cam, head_from_world, Eigen::Vector2d(i + pw.roi.x, j + pw.roi.y)), 1, 0.0);
         if (p && (std::isnan(x_open) || p->x() > x_open)) x_open = p->x();
+        break;  // the row's most anterior dark pixel
       }
   }
 
@@ -815,13 +822,40 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     }
   };
   auto make_grid = [&](const std::vector<double>& ys, const std::vector<double>& zs) {
+    // Local straight-line fits over +-1 mm, from prefix sums of the points sorted by y.
+    std::vector<size_t> order(ys.size());
+    for (size_t k = 0; k < order.size(); ++k) order[k] = k;
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) { return ys[a] < ys[b]; });
+    const size_t m = order.size();
+    std::vector<double> sy(m + 1, 0), sz(m + 1, 0), syy(m + 1, 0), syz(m + 1, 0), yv(m);
+    for (size_t k = 0; k < m; ++k) {
+      const double y = ys[order[k]], z = zs[order[k]];
+      yv[k] = y;
+      sy[k + 1] = sy[k] + y;
+      sz[k + 1] = sz[k] + z;
+      syy[k + 1] = syy[k] + y * y;
+      syz[k + 1] = syz[k] + y * z;
+    }
     Grid g;
     g.y0 = -1.05 * half_w;
-    const int n = static_cast<int>(2.1 * half_w / g.step) + 1;
-    g.z.resize(static_cast<size_t>(n));
-    for (int k = 0; k < n; ++k) g.z[static_cast<size_t>(k)] = z_at(ys, zs, g.y0 + k * g.step);
+    const int count = static_cast<int>(2.1 * half_w / g.step) + 1;
+    g.z.assign(static_cast<size_t>(count), kNaN);
+    for (int k = 0; k < count; ++k) {
+      const double y = g.y0 + k * g.step;
+      const size_t a =
+          static_cast<size_t>(std::lower_bound(yv.begin(), yv.end(), y - 1.0) - yv.begin());
+      const size_t b =
+          static_cast<size_t>(std::upper_bound(yv.begin(), yv.end(), y + 1.0) - yv.begin());
+      if (b < a + 3) continue;
+      const double nn = static_cast<double>(b - a);
+      const double my = (sy[b] - sy[a]) / nn, mz = (sz[b] - sz[a]) / nn;
+      const double vyy = (syy[b] - syy[a]) / nn - my * my;
+      const double vyz = (syz[b] - syz[a]) / nn - my * mz;
+      g.z[static_cast<size_t>(k)] = vyy > 1e-12 ? mz + vyz / vyy * (y - my) : mz;
+    }
     return g;
   };
+
   auto triangulate_branch = [&](const std::vector<int>& f_idx, const std::vector<int>& p_idx,
                                 double x_mid) {
     Depth depth;
