@@ -66,7 +66,7 @@ struct LipResult {
   LipStatus status = LipStatus::kMaskEmpty;  // kOk only if both views are ok and fitted
   std::string message;                       // what went wrong, for a diagnosis
   /// lip01..lip30, head frame, mm (valid if status == kOk). When the lips are closed the
-  /// inner points (lip17..lip30) are placed on the line between the commissures' inner ends
+  /// inner points (lip17..lip30) are placed on the straight line between the commissures
   /// and `inner_observed` is false: the contact line is not visible in the images.
   std::array<Eigen::Vector3d, 30> points_head{};
   bool open = false;

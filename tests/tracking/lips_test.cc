@@ -217,6 +217,13 @@ TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
   }
   EXPECT_EQ(MeasureLips(no_lips, cameras, regions, truth.world_from_head, right).status,
             LipStatus::kMaskEmpty);
+  // A view region cut through the lips: the contour is not closed.
+  const LipResult whole = MeasureLips(bgr, cameras, regions, truth.world_from_head, right);
+  std::array<cv::Rect, 2> cut = regions;
+  const cv::Rect lips_front = whole.views[0].lips_box;
+  cut[0].height = lips_front.y + lips_front.height / 2 - cut[0].y;
+  const LipResult cut_result = MeasureLips(bgr, cameras, cut, truth.world_from_head, right);
+  EXPECT_EQ(cut_result.status, LipStatus::kContourNotClosed) << cut_result.message;
   // A grey key has no chroma: bad input.
   LipOptions grey;
   grey.key_bgr = {120, 120, 120};
