@@ -41,9 +41,15 @@ std::vector<synth::FrameArticulation> TestFrames() {
   return out;
 }
 
-Errors MeasureSession(const synth::SceneOptions& options, const std::string& label,
+// The default scene, built once (ray-casting the head takes a second or two).
+const synth::SceneRenderer& DefaultScene() {
+  static const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(),
+                                          synth::SceneOptions{});
+  return scene;
+}
+
+Errors MeasureSession(const synth::SceneRenderer& scene, const std::string& label,
                       int frame_offset = 0) {
-  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
   const auto cameras = calib::ViewCamerasOf(scene.rig());
   const std::array<cv::Rect, 2> regions{RegionRect(scene.rig(), calib::View::kFront),
                                         RegionRect(scene.rig(), calib::View::kProfile)};
@@ -148,8 +154,8 @@ Errors MeasureSession(const synth::SceneOptions& options, const std::string& lab
 }
 
 TEST(Lips, MeasuresMatchTheTruthOnRenderedFrames) {
-  synth::SceneOptions options;  // noise 2, blur 0.6, head motion, 3 % drift
-  const Errors e = MeasureSession(options, "default lighting");
+  // noise 2, blur 0.6, head motion, 3 % drift
+  const Errors e = MeasureSession(DefaultScene(), "default lighting");
   EXPECT_EQ(e.failed, 0);
   EXPECT_GT(e.open_frames, 10);
   EXPECT_LE(e.pro_top, 0.1);
@@ -169,7 +175,8 @@ TEST(Lips, LightingDriftAndDarkerSkinKeepTheBound) {
   options.effects.lighting_drift_amplitude = 0.2;  // gain 0.8 .. 1.2
   options.effects.lighting_drift_period_frames = 40;
   options.skin_bgr = {70, 92, 135};  // a darker, browner skin than the default 128, 150, 200
-  const Errors e = MeasureSession(options, "20 % lighting drift, darker skin", 3);
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
+  const Errors e = MeasureSession(scene, "20 % lighting drift, darker skin", 3);
   EXPECT_EQ(e.failed, 0);
   EXPECT_GT(e.open_frames, 10);
   EXPECT_LE(e.pro_top, 0.1);
@@ -178,8 +185,7 @@ TEST(Lips, LightingDriftAndDarkerSkinKeepTheBound) {
 }
 
 TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
-  synth::SceneOptions options;
-  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
+  const synth::SceneRenderer& scene = DefaultScene();
   const auto cameras = calib::ViewCamerasOf(scene.rig());
   const std::array<cv::Rect, 2> regions{RegionRect(scene.rig(), calib::View::kFront),
                                         RegionRect(scene.rig(), calib::View::kProfile)};
@@ -231,8 +237,7 @@ TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
 }
 
 TEST(Lips, TheSearchWindowGivesTheColdStartsResult) {
-  synth::SceneOptions options;
-  const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(), options);
+  const synth::SceneRenderer& scene = DefaultScene();
   const auto cameras = calib::ViewCamerasOf(scene.rig());
   const std::array<cv::Rect, 2> regions{RegionRect(scene.rig(), calib::View::kFront),
                                         RegionRect(scene.rig(), calib::View::kProfile)};
