@@ -2,9 +2,8 @@
 // the model's mean shape faint behind it.
 #pragma once
 
-#include <QWidget>
-
 #include <Eigen/Core>
+#include <QWidget>
 
 #include "model/linear_model.h"
 #include "model/nomogram.h"

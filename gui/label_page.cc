@@ -1,6 +1,13 @@
 #include "gui/label_page.h"
 
+#include <algorithm>
+#include <cmath>
+#include <exception>
+#include <limits>
+#include <map>
+
 #include <QCheckBox>
+#include <QComboBox>
 #include <QElapsedTimer>
 #include <QFileDialog>
 #include <QHBoxLayout>
@@ -8,25 +15,58 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QListWidget>
+#include <QMouseEvent>
 #include <QPainter>
+#include <QPainterPath>
 #include <QPushButton>
 #include <QSlider>
 #include <QVBoxLayout>
 
-#include <algorithm>
-#include <exception>
-#include <map>
-
-#include "calib/rig_io.h"
 #include "capture/recording.h"
+#include "gui/image_convert.h"
 
 namespace artiface::gui {
 
-FrameView::FrameView(QWidget* parent) : QWidget(parent) { setMinimumSize(320, 180); }
+// ---------------------------------------------------------------------------------------
+// FrameView
+
+FrameView::FrameView(QWidget* parent) : QWidget(parent) {
+  setMinimumSize(320, 180);
+  setMouseTracking(false);
+}
 
 void FrameView::SetFrame(QImage image) {
   image_ = std::move(image);
   update();
+}
+
+QRectF FrameView::Target() const {
+  if (image_.isNull()) return {};
+  const double s = std::min(width() / static_cast<double>(image_.width()),
+                            height() / static_cast<double>(image_.height()));
+  return {(width() - image_.width() * s) / 2, (height() - image_.height() * s) / 2,
+          image_.width() * s, image_.height() * s};
+}
+
+QPointF FrameView::ToWidget(const Eigen::Vector2d& px) const {
+  const QRectF t = Target();
+  if (t.isEmpty()) return {};
+  const double s = t.width() / image_.width();
+  // Pixel centres are at integer coordinates: pixel (0, 0) covers [-0.5, 0.5).
+  return {t.x() + (px.x() + 0.5) * s, t.y() + (px.y() + 0.5) * s};
+}
+
+Eigen::Vector2d FrameView::ToImage(QPointF w) const {
+  const QRectF t = Target();
+  if (t.isEmpty()) return Eigen::Vector2d::Zero();
+  const double s = t.width() / image_.width();
+  return {(w.x() - t.x()) / s - 0.5, (w.y() - t.y()) / s - 0.5};
+}
+
+std::optional<calib::View> FrameView::ViewAt(const Eigen::Vector2d& px) const {
+  for (size_t v = 0; v < regions_.size() && v < 2; ++v)
+    if (regions_[v].Contains(px)) return static_cast<calib::View>(v);
+  return std::nullopt;
 }
 
 void FrameView::paintEvent(QPaintEvent*) {
@@ -37,14 +77,123 @@ void FrameView::paintEvent(QPaintEvent*) {
     p.drawText(rect(), Qt::AlignCenter, tr("no frame"));
     return;
   }
-  const double s = std::min(width() / static_cast<double>(image_.width()), height() / static_cast<double>(image_.height()));
-  const QRectF target((width() - image_.width() * s) / 2, (height() - image_.height() * s) / 2, image_.width() * s,
-                      image_.height() * s);
+  const QRectF target = Target();
+  const double s = target.width() / image_.width();
   p.drawImage(target, image_);
+  p.setRenderHint(QPainter::Antialiasing);
   p.setPen(QPen(QColor(255, 200, 0), 1, Qt::DashLine));
   for (const calib::ViewRegion& r : regions_)
     p.drawRect(QRectF(target.x() + r.x * s, target.y() + r.y * s, r.width * s, r.height * s));
+  // Sizes in device-independent pixels (Qt scales them on a high-DPI screen).
+  const double radius = 5;
+  QFont small = font();
+  small.setPointSizeF(std::max(6.0, small.pointSizeF() * 0.75));
+  p.setFont(small);
+  for (int v = 0; v < 2; ++v) {
+    // The lip contour, joined in the order of the points.
+    QPainterPath lips;
+    bool started = false;
+    for (const OverlayPoint& pt : points_) {
+      if (!pt.lip || !pt.px[static_cast<size_t>(v)]) continue;
+      const QPointF w = ToWidget(*pt.px[static_cast<size_t>(v)]);
+      if (!started)
+        lips.moveTo(w), started = true;
+      else
+        lips.lineTo(w);
+    }
+    if (started) {
+      lips.closeSubpath();
+      p.setPen(QPen(QColor(90, 200, 255), 1.5));
+      p.setBrush(Qt::NoBrush);
+      p.drawPath(lips);
+    }
+  }
+  for (size_t k = 0; k < points_.size(); ++k) {
+    const OverlayPoint& pt = points_[k];
+    for (int v = 0; v < 2; ++v) {
+      if (!pt.px[static_cast<size_t>(v)]) continue;
+      QPointF w = ToWidget(*pt.px[static_cast<size_t>(v)]);
+      if (dragging_ && drag_point_ == static_cast<int>(k) && drag_view_ == v) w = drag_at_;
+      const bool sel = static_cast<int>(k) == selected_;
+      p.setPen(
+          QPen(sel ? QColor(255, 60, 60) : (pt.lip ? QColor(90, 200, 255) : QColor(60, 255, 120)),
+               sel ? 2.5 : 1.5));
+      p.setBrush(Qt::NoBrush);
+      p.drawEllipse(w, pt.lip ? radius * 0.6 : radius, pt.lip ? radius * 0.6 : radius);
+      if (!pt.lip || sel) {
+        p.setPen(sel ? QColor(255, 120, 120) : QColor(230, 255, 230));
+        p.drawText(w + QPointF(radius + 1, -radius), QString::fromStdString(pt.name));
+      }
+    }
+  }
+  for (const Arrow& a : arrows_) {
+    p.setPen(QPen(a.colour, 1.5));
+    const QPointF from = ToWidget({a.from.x(), a.from.y()}), to = ToWidget({a.to.x(), a.to.y()});
+    p.drawLine(from, to);
+    p.drawEllipse(from, 1.5, 1.5);
+  }
+  for (const Mark& m : marks_) {
+    const QPointF w = ToWidget({m.at.x(), m.at.y()});
+    p.setPen(QPen(m.colour, m.cross ? 2 : 1.5));
+    p.setBrush(Qt::NoBrush);
+    if (m.cross) {
+      p.drawLine(w + QPointF(-4, -4), w + QPointF(4, 4));
+      p.drawLine(w + QPointF(-4, 4), w + QPointF(4, -4));
+    } else {
+      p.drawEllipse(w, 3, 3);
+    }
+    if (!m.text.isEmpty()) p.drawText(w + QPointF(6, -4), m.text);
+  }
 }
+
+void FrameView::mousePressEvent(QMouseEvent* e) {
+  if (e->button() != Qt::LeftButton || image_.isNull()) return QWidget::mousePressEvent(e);
+  const QPointF at = e->position();
+  int best = -1, best_view = 0;
+  double best_d = 10;  // pick radius, device-independent pixels
+  for (size_t k = 0; k < points_.size(); ++k)
+    for (int v = 0; v < 2; ++v)
+      if (points_[k].px[static_cast<size_t>(v)]) {
+        const QPointF d = ToWidget(*points_[k].px[static_cast<size_t>(v)]) - at;
+        const double dist = std::hypot(d.x(), d.y());
+        if (dist < best_d) best_d = dist, best = static_cast<int>(k), best_view = v;
+      }
+  if (best < 0) {
+    const Eigen::Vector2d px = ToImage(at);
+    Q_EMIT ImageClicked(px.x(), px.y());
+    return;
+  }
+  selected_ = best;
+  drag_point_ = best;
+  drag_view_ = best_view;
+  drag_at_ = at;
+  dragging_ = false;
+  Q_EMIT PointSelected(best);
+  update();
+}
+
+void FrameView::mouseMoveEvent(QMouseEvent* e) {
+  if (drag_point_ < 0) return QWidget::mouseMoveEvent(e);
+  drag_at_ = e->position();
+  dragging_ = true;
+  update();
+}
+
+void FrameView::mouseReleaseEvent(QMouseEvent* e) {
+  if (drag_point_ < 0) return QWidget::mouseReleaseEvent(e);
+  const int k = drag_point_, v = drag_view_;
+  const bool moved = dragging_;
+  drag_point_ = -1;
+  dragging_ = false;
+  if (moved) {
+    const Eigen::Vector2d px = ToImage(e->position());
+    Q_EMIT PointDragged(k, v, px.x(), px.y());
+  }
+  update();
+}
+
+// ---------------------------------------------------------------------------------------
+// LabelPage
 
 LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
   setFocusPolicy(Qt::StrongFocus);
@@ -62,7 +211,7 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
 
   auto* body = new QHBoxLayout;
   take_list_ = new QListWidget;
-  take_list_->setMaximumWidth(220);
+  take_list_->setMaximumWidth(fontMetrics().horizontalAdvance(QLatin1Char('M')) * 16);
   body->addWidget(take_list_);
   auto* centre = new QVBoxLayout;
   view_ = new FrameView;
@@ -71,7 +220,19 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
   scrub_->setRange(0, 0);
   centre->addWidget(scrub_);
   info_ = new QLabel(tr("Open a session to browse its takes."));
+  info_->setWordWrap(true);
   centre->addWidget(info_);
+  auto* point_row = new QHBoxLayout;
+  point_info_ = new QLabel(tr("Click a point to select it; drag it to correct it."));
+  other_point_ = new QComboBox;
+  other_point_->setMinimumContentsLength(8);
+  auto* relabel = new QPushButton(tr("Relabel as"));
+  auto* swap = new QPushButton(tr("Swap with"));
+  point_row->addWidget(point_info_, 1);
+  point_row->addWidget(relabel);
+  point_row->addWidget(swap);
+  point_row->addWidget(other_point_);
+  centre->addLayout(point_row);
   auto* actions = new QHBoxLayout;
   auto* accept = new QPushButton(tr("Accept (A)"));
   reason_ = new QLineEdit;
@@ -81,16 +242,20 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
   auto* redo = new QPushButton(tr("Redo"));
   auto* rep = new QPushButton(tr("Representative"));
   flagged_box_ = new QCheckBox(tr("flagged frames only"));
-  for (QWidget* w : std::initializer_list<QWidget*>{accept, reason_, reject, undo, redo, rep, flagged_box_}) actions->addWidget(w);
+  for (QWidget* w :
+       std::initializer_list<QWidget*>{accept, reason_, reject, undo, redo, rep, flagged_box_})
+    actions->addWidget(w);
   centre->addLayout(actions);
   body->addLayout(centre, 1);
   top->addLayout(body, 1);
 
   connect(browse, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Session database"), {}, tr("Session (*.db *.sqlite)"));
+    const QString f = QFileDialog::getOpenFileName(this, tr("Session database"), {},
+                                                   tr("Session (*.db *.sqlite)"));
     if (!f.isEmpty()) db_path_->setText(f);
   });
-  connect(open, &QPushButton::clicked, this, [this] { info_->setText(OpenSession(db_path_->text())); });
+  connect(open, &QPushButton::clicked, this,
+          [this] { info_->setText(OpenSession(db_path_->text())); });
   connect(take_list_, &QListWidget::currentRowChanged, this, [this](int row) {
     if (row >= 0 && row != take_) {
       const QString err = SelectTake(row);
@@ -106,6 +271,19 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
   connect(redo, &QPushButton::clicked, this, &LabelPage::Redo);
   connect(rep, &QPushButton::clicked, this, &LabelPage::ChooseRepresentative);
   connect(flagged_box_, &QCheckBox::toggled, this, &LabelPage::SetFlaggedOnly);
+  connect(view_, &FrameView::PointSelected, this, &LabelPage::SelectPoint);
+  connect(view_, &FrameView::PointDragged, this, [this](int k, int v, double x, double y) {
+    const QString err = MovePoint(k, static_cast<calib::View>(v), {x, y});
+    if (!err.isEmpty()) point_info_->setText(err);
+  });
+  connect(relabel, &QPushButton::clicked, this, [this] {
+    const QString err = Relabel(selected_, other_point_->currentIndex());
+    if (!err.isEmpty()) point_info_->setText(err);
+  });
+  connect(swap, &QPushButton::clicked, this, [this] {
+    const QString err = Swap(selected_, other_point_->currentIndex());
+    if (!err.isEmpty()) point_info_->setText(err);
+  });
 }
 
 LabelPage::~LabelPage() = default;
@@ -119,22 +297,20 @@ QString LabelPage::OpenSession(const QString& path) {
   }
   db_path_->setText(path);
   takes_ = store_->Takes();
-  std::vector<calib::ViewRegion> regions;
-  if (const auto rig = store_->StationFile("rig")) {
-    try {
-      const calib::RigFile rf = calib::ParseRig(*rig, "session rig");
-      regions = {rf.rig.front, rf.rig.profile};
-    } catch (const std::exception&) {
-      // A damaged rig file only loses the region outlines here.
-    }
-  }
-  view_->SetRegions(regions);
+  geometry_ = LoadSessionGeometry(*store_);
+  view_->SetRegions(geometry_.regions);
+  other_point_->clear();
+  for (const std::string& n : geometry_.point_names)
+    other_point_->addItem(QString::fromStdString(n));
   take_list_->blockSignals(true);
   take_list_->clear();
   std::map<std::int64_t, std::string> codes;
   for (const auto& item : store_->Corpus()) codes[item.id] = item.code;
   for (const auto& t : takes_)
-    take_list_->addItem(QString("%1 #%2 (%3 frames)").arg(QString::fromStdString(codes[t.item_id])).arg(t.attempt).arg(t.frame_count));
+    take_list_->addItem(QString("%1 #%2 (%3 frames)")
+                            .arg(QString::fromStdString(codes[t.item_id]))
+                            .arg(t.attempt)
+                            .arg(t.frame_count));
   take_list_->blockSignals(false);
   take_ = -1;
   undo_.clear();
@@ -178,15 +354,7 @@ double LabelPage::GoToFrame(int index) {
   if (!reader_ || frame_count() == 0) return 0;
   frame_ = std::clamp(index, 0, frame_count() - 1);
   try {
-    const capture::Frame f = reader_->ReadAt(frame_);
-    QImage img;
-    if (f.image.channels() == 3)
-      img = QImage(f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step), QImage::Format_BGR888).copy();
-    else if (f.image.channels() == 1)
-      img = QImage(f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step), QImage::Format_Grayscale8).copy();
-    else
-      img = QImage(f.image.data, f.image.cols, f.image.rows, static_cast<int>(f.image.step), QImage::Format_ARGB32).copy();
-    view_->SetFrame(std::move(img));
+    view_->SetFrame(ToQImage(reader_->ReadAt(frame_).image));
   } catch (const std::exception& e) {
     view_->SetFrame({});
     info_->setText(QString::fromStdString(e.what()));
@@ -195,8 +363,20 @@ double LabelPage::GoToFrame(int index) {
   scrub_->blockSignals(true);
   scrub_->setValue(frame_);
   scrub_->blockSignals(false);
+  result_ = store_->Result(take_id(), frame_);
+  UpdateOverlay();
   UpdateInfo();
   return static_cast<double>(timer.nsecsElapsed()) / 1e6;
+}
+
+void LabelPage::UpdateOverlay() {
+  pose_.reset();
+  if (result_) pose_ = PoseFromQuality(result_->quality_json);
+  if (result_ && pose_)
+    view_->SetPoints(ProjectResult(geometry_, *result_, *pose_));
+  else
+    view_->SetPoints({});
+  view_->SetSelected(selected_);
 }
 
 void LabelPage::Step(int delta) {
@@ -219,19 +399,37 @@ session::Validation LabelPage::current_validation() {
   return store_->GetValidation(take_id(), frame_);
 }
 
-void LabelPage::Apply(const Decision& d, bool forward) {
-  const session::Validation v = forward ? d.after : d.before;
-  const std::string& reason = forward ? d.after_reason : d.before_reason;
-  store_->SetValidation(d.take_id, d.frame, v, reason);
+void LabelPage::Apply(const Edit& d, bool forward) {
+  if (d.validation) {
+    store_->SetValidation(d.take_id, d.frame, forward ? d.after : d.before,
+                          forward ? d.after_reason : d.before_reason);
+    return;
+  }
+  for (int k = 0; k < d.corrections; ++k) {
+    if (forward)
+      store_->RedoCorrection(d.take_id, d.frame);
+    else
+      store_->UndoLastCorrection(d.take_id, d.frame);
+  }
+}
+
+void LabelPage::Push(const Edit& d) {
+  undo_.push_back(d);
+  redo_.clear();
 }
 
 void LabelPage::Accept() {
   if (!store_ || take_ < 0) return;
-  Decision d{take_id(), frame_, current_validation(), session::Validation::kAccepted,
-             store_->RejectionReason(take_id(), frame_).value_or(""), ""};
+  Edit d{take_id(),
+         frame_,
+         true,
+         current_validation(),
+         session::Validation::kAccepted,
+         store_->RejectionReason(take_id(), frame_).value_or(""),
+         "",
+         0};
   Apply(d, true);
-  undo_.push_back(d);
-  redo_.clear();
+  Push(d);
   Step(1);
 }
 
@@ -243,18 +441,23 @@ QString LabelPage::Reject(const QString& reason) {
     reason_->setFocus();
     return info_->text();
   }
-  Decision d{take_id(), frame_, current_validation(), session::Validation::kRejected,
-             store_->RejectionReason(take_id(), frame_).value_or(""), why.toStdString()};
+  Edit d{take_id(),
+         frame_,
+         true,
+         current_validation(),
+         session::Validation::kRejected,
+         store_->RejectionReason(take_id(), frame_).value_or(""),
+         why.toStdString(),
+         0};
   Apply(d, true);
-  undo_.push_back(d);
-  redo_.clear();
+  Push(d);
   Step(1);
   return {};
 }
 
 bool LabelPage::Undo() {
   if (undo_.empty()) return false;
-  const Decision d = undo_.back();
+  const Edit d = undo_.back();
   undo_.pop_back();
   Apply(d, false);
   redo_.push_back(d);
@@ -264,7 +467,7 @@ bool LabelPage::Undo() {
 
 bool LabelPage::Redo() {
   if (redo_.empty()) return false;
-  const Decision d = redo_.back();
+  const Edit d = redo_.back();
   redo_.pop_back();
   Apply(d, true);
   undo_.push_back(d);
@@ -277,7 +480,8 @@ void LabelPage::SetFlaggedOnly(bool on) {
   flagged_box_->blockSignals(true);
   flagged_box_->setChecked(on);
   flagged_box_->blockSignals(false);
-  if (on && !flagged_.empty() && !std::binary_search(flagged_.begin(), flagged_.end(), frame_)) GoToFrame(flagged_.front());
+  if (on && !flagged_.empty() && !std::binary_search(flagged_.begin(), flagged_.end(), frame_))
+    GoToFrame(flagged_.front());
   UpdateInfo();
 }
 
@@ -287,17 +491,93 @@ void LabelPage::ChooseRepresentative() {
   UpdateInfo();
 }
 
+void LabelPage::SelectPoint(int point) {
+  const auto& pts = view_->points();
+  selected_ = point >= 0 && point < static_cast<int>(pts.size()) ? point : -1;
+  view_->SetSelected(selected_);
+  if (selected_ < 0) {
+    point_info_->setText(tr("no point selected"));
+    return;
+  }
+  const OverlayPoint& p = pts[static_cast<size_t>(selected_)];
+  QString text = QString::fromStdString(p.name);
+  for (int v = 0; v < 2; ++v) {
+    text += QString(", %1 ").arg(calib::ViewName(static_cast<calib::View>(v)));
+    text += p.px[static_cast<size_t>(v)] ? QString("(%1, %2)")
+                                               .arg(p.px[static_cast<size_t>(v)]->x(), 0, 'f', 1)
+                                               .arg(p.px[static_cast<size_t>(v)]->y(), 0, 'f', 1)
+                                         : tr("not seen");
+  }
+  point_info_->setText(text);
+}
+
+QString LabelPage::Correct(const std::vector<std::pair<int, Eigen::Vector3d>>& moves) {
+  if (!store_ || take_ < 0 || !result_) return tr("this frame has no tracked points");
+  const int n = static_cast<int>(result_->points.size() / 3);
+  for (const auto& [k, xyz] : moves)
+    if (k < 0 || k >= n) return tr("no point %1 in this frame").arg(k);
+  Edit d{take_id(), frame_, false, {}, {}, "", "", 0};
+  for (const auto& [k, xyz] : moves) {
+    const double v[3] = {xyz.x(), xyz.y(), xyz.z()};
+    store_->CorrectPoint(take_id(), frame_, k, v);
+    ++d.corrections;
+  }
+  Push(d);
+  GoToFrame(frame_);
+  SelectPoint(selected_);
+  return {};
+}
+
+QString LabelPage::MovePoint(int point, calib::View view, const Eigen::Vector2d& px) {
+  const auto& pts = view_->points();
+  if (point < 0 || point >= static_cast<int>(pts.size())) return tr("no such point");
+  if (!pose_) return tr("this frame has no head pose: its points cannot be moved in the image");
+  const auto head = MovedPoint(geometry_, *pose_, pts[static_cast<size_t>(point)], view, px);
+  if (!head)
+    return tr("cannot place the point there (%1)").arg(QString::fromStdString(geometry_.problem));
+  return Correct({{point, *head}});
+}
+
+QString LabelPage::Relabel(int from, int to) {
+  if (!result_) return tr("this frame has no tracked points");
+  const int n = static_cast<int>(result_->points.size() / 3);
+  if (from < 0 || from >= n || to < 0 || to >= n || from == to)
+    return tr("choose two different points");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const Eigen::Vector3d a(result_->points[3 * static_cast<size_t>(from)],
+                          result_->points[3 * static_cast<size_t>(from) + 1],
+                          result_->points[3 * static_cast<size_t>(from) + 2]);
+  return Correct({{to, a}, {from, Eigen::Vector3d(nan, nan, nan)}});
+}
+
+QString LabelPage::Swap(int a, int b) {
+  if (!result_) return tr("this frame has no tracked points");
+  const int n = static_cast<int>(result_->points.size() / 3);
+  if (a < 0 || a >= n || b < 0 || b >= n || a == b) return tr("choose two different points");
+  auto at = [&](int k) {
+    const size_t i = 3 * static_cast<size_t>(k);
+    return Eigen::Vector3d(result_->points[i], result_->points[i + 1], result_->points[i + 2]);
+  };
+  const Eigen::Vector3d pa = at(a), pb = at(b);
+  return Correct({{a, pb}, {b, pa}});
+}
+
 void LabelPage::UpdateInfo() {
   if (!store_ || take_ < 0) return;
   const session::Validation v = current_validation();
-  QString text = tr("frame %1 / %2: %3").arg(frame_ + 1).arg(frame_count()).arg(session::ValidationName(v));
+  QString text =
+      tr("frame %1 / %2: %3").arg(frame_ + 1).arg(frame_count()).arg(session::ValidationName(v));
   if (v == session::Validation::kRejected)
-    text += " (" + QString::fromStdString(store_->RejectionReason(take_id(), frame_).value_or("")) + ")";
+    text += " (" + QString::fromStdString(store_->RejectionReason(take_id(), frame_).value_or("")) +
+            ")";
   const auto rep = store_->GetRepresentative(takes_[static_cast<size_t>(take_)].item_id);
-  if (rep && rep->take_id == take_id() && rep->frame_index == frame_) text += tr(", representative frame");
+  if (rep && rep->take_id == take_id() && rep->frame_index == frame_)
+    text += tr(", representative frame");
   if (flagged_only_) text += tr(", %1 flagged frames").arg(flagged_.size());
-  const auto r = store_->Result(take_id(), frame_);
-  text += r ? tr(", tracked (flags %1)").arg(r->flags) : tr(", not tracked");
+  text += result_ ? tr(", tracked (flags %1)").arg(result_->flags) : tr(", not tracked");
+  if (result_ && !pose_) text += tr(", no head pose stored (points not drawn)");
+  if (result_ && pose_ && !geometry_.cameras)
+    text += ", " + QString::fromStdString(geometry_.problem);
   info_->setText(text);
 }
 

@@ -1,19 +1,24 @@
 // The Label and validate page: open a session, pick a take, scrub its frames frame-exactly,
-// accept or reject frames from the keyboard (A, R; arrows to step; Ctrl+Z / Ctrl+Shift+Z),
-// filter to flagged frames, choose an item's representative frame. Every decision is
-// written to the session database at once, so it survives a crash.
+// see the tracked points (beads and the lip contour) drawn in both views, drag a point to
+// correct it, relabel or swap two points, accept or reject frames from the keyboard (A, R;
+// arrows to step; Ctrl+Z / Ctrl+Shift+Z), filter to flagged frames, choose an item's
+// representative frame. Every edit is written to the session database at once, so it
+// survives a crash; undo and redo go through the database too.
 #pragma once
+
+#include <memory>
+#include <optional>
+#include <vector>
 
 #include <QImage>
 #include <QWidget>
 
-#include <memory>
-#include <vector>
-
 #include "calib/camera.h"
+#include "gui/frame_overlay.h"
 #include "session/store.h"
 
 class QCheckBox;
+class QComboBox;
 class QLabel;
 class QLineEdit;
 class QListWidget;
@@ -25,22 +30,80 @@ class RecordingReader;
 
 namespace artiface::gui {
 
-/// Shows one frame scaled to fit, with the view regions outlined.
+/// Shows one frame scaled to fit, with the view regions outlined and, optionally, points
+/// drawn over it that can be picked and dragged with the mouse.
 class FrameView : public QWidget {
   Q_OBJECT
 
  public:
   explicit FrameView(QWidget* parent = nullptr);
   void SetFrame(QImage image);
-  void SetRegions(std::vector<calib::ViewRegion> regions) { regions_ = std::move(regions); }
+  void SetRegions(std::vector<calib::ViewRegion> regions) {
+    regions_ = std::move(regions);
+    update();
+  }
+  void SetPoints(std::vector<OverlayPoint> points) {
+    points_ = std::move(points);
+    update();
+  }
+  void SetSelected(int point) {
+    selected_ = point;
+    update();
+  }
+  /// Arrows from an image position (px) to another (e.g. calibration residuals, magnified).
+  struct Arrow {
+    QPointF from, to;
+    QColor colour;
+  };
+  void SetArrows(std::vector<Arrow> arrows) {
+    arrows_ = std::move(arrows);
+    update();
+  }
+  /// Marks (a cross) at image positions, e.g. points not found.
+  struct Mark {
+    QPointF at;
+    QColor colour;
+    QString text;
+    bool cross = true;  // else a small circle
+  };
+  void SetMarks(std::vector<Mark> marks) {
+    marks_ = std::move(marks);
+    update();
+  }
+  const QImage& image() const { return image_; }
+  const std::vector<OverlayPoint>& points() const { return points_; }
+  /// Widget position of an image pixel, and back.
+  QPointF ToWidget(const Eigen::Vector2d& px) const;
+  Eigen::Vector2d ToImage(QPointF w) const;
+  /// The view region an image position lies in, if any.
+  std::optional<calib::View> ViewAt(const Eigen::Vector2d& px) const;
   QSize sizeHint() const override { return {640, 360}; }
+
+ Q_SIGNALS:
+  /// A point was picked (index into points(), -1 for none).
+  void PointSelected(int point);
+  /// A point's image in `view` was dragged to `px`.
+  void PointDragged(int point, int view, double x_px, double y_px);
+  /// A click on the image away from any point (for seeding).
+  void ImageClicked(double x_px, double y_px);
 
  protected:
   void paintEvent(QPaintEvent* event) override;
+  void mousePressEvent(QMouseEvent* event) override;
+  void mouseMoveEvent(QMouseEvent* event) override;
+  void mouseReleaseEvent(QMouseEvent* event) override;
 
  private:
+  QRectF Target() const;
   QImage image_;
   std::vector<calib::ViewRegion> regions_;
+  std::vector<OverlayPoint> points_;
+  std::vector<Arrow> arrows_;
+  std::vector<Mark> marks_;
+  int selected_ = -1;
+  int drag_point_ = -1, drag_view_ = 0;
+  QPointF drag_at_;
+  bool dragging_ = false;
 };
 
 class LabelPage : public QWidget {
@@ -67,6 +130,14 @@ class LabelPage : public QWidget {
   /// Makes the current frame its item's representative frame (overriding any proposal).
   void ChooseRepresentative();
 
+  /// Moves point `point`'s image in `view` to `px` (as a drag does); error or empty.
+  QString MovePoint(int point, calib::View view, const Eigen::Vector2d& px);
+  /// Gives point `from`'s position to `to` and leaves `from` missing (a bead given the
+  /// wrong name); error or empty.
+  QString Relabel(int from, int to);
+  /// Exchanges the positions of two points; error or empty.
+  QString Swap(int a, int b);
+
   int frame_index() const { return frame_; }
   int frame_count() const;
   int num_takes() const { return static_cast<int>(takes_.size()); }
@@ -74,19 +145,28 @@ class LabelPage : public QWidget {
   QString status() const;
   session::SessionStore* store() { return store_.get(); }
   std::int64_t take_id() const { return take_ >= 0 ? takes_[static_cast<size_t>(take_)].id : 0; }
+  FrameView* view() const { return view_; }
+  const SessionGeometry& geometry() const { return geometry_; }
+  int selected_point() const { return selected_; }
+  void SelectPoint(int point);
 
  protected:
   void keyPressEvent(QKeyEvent* event) override;
 
  private:
-  struct Decision {
+  struct Edit {
     std::int64_t take_id;
     int frame;
+    bool validation;  // else point corrections
     session::Validation before, after;
     std::string before_reason, after_reason;
+    int corrections = 0;  // how many store corrections this edit made
   };
-  void Apply(const Decision& d, bool forward);
+  void Apply(const Edit& d, bool forward);
+  void Push(const Edit& d);
   void UpdateInfo();
+  void UpdateOverlay();
+  QString Correct(const std::vector<std::pair<int, Eigen::Vector3d>>& moves);
 
   std::unique_ptr<session::SessionStore> store_;
   std::vector<session::Take> takes_;
@@ -95,15 +175,22 @@ class LabelPage : public QWidget {
   std::unique_ptr<capture::RecordingReader> reader_;
   std::vector<int> flagged_;
   bool flagged_only_ = false;
-  std::vector<Decision> undo_, redo_;
+  std::vector<Edit> undo_, redo_;
+  SessionGeometry geometry_;
+  std::optional<session::FrameResult> result_;
+  std::optional<calib::Rigid3> pose_;
+  int selected_ = -1;
+  QString last_error_;
 
   QLineEdit* db_path_;
   QListWidget* take_list_;
   FrameView* view_;
   QSlider* scrub_;
   QLabel* info_;
+  QLabel* point_info_;
   QLineEdit* reason_;
   QCheckBox* flagged_box_;
+  QComboBox* other_point_;
 };
 
 }  // namespace artiface::gui

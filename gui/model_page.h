@@ -3,12 +3,12 @@
 // projections, export the model and its plots.
 #pragma once
 
-#include <QFutureWatcher>
-#include <QWidget>
-
 #include <memory>
 #include <string>
 #include <vector>
+
+#include <QFutureWatcher>
+#include <QWidget>
 
 #include "model/linear_model.h"
 

@@ -1,20 +1,30 @@
 // Scrubbing in the Label page: a random jump to any frame of a 1280x720 take, through the
-// page (decode, convert, draw, database look-ups) beside the recording reader alone and a
-// frame copy (the memory floor).
-#include <QApplication>
-
-#include <benchmark/benchmark.h>
-
+// page (decode, convert, database look-ups, the points of the frame projected and drawn)
+// beside the recording reader alone and a frame copy (the memory floor). And the Record
+// page's preview: a frame of a source converted and drawn in the preview (the synthetic
+// camera's rendering and a recording's decoding measured apart, since they are the
+// source's cost, not the preview's).
 #include <cstring>
 #include <filesystem>
+#include <map>
 #include <random>
-
 #include <unistd.h>
 
+#include <Eigen/Geometry>
+#include <QApplication>
+#include <benchmark/benchmark.h>
+
+#include "calib/rig_io.h"
 #include "capture/recording.h"
+#include "gui/frame_overlay.h"
+#include "gui/image_convert.h"
 #include "gui/label_page.h"
+#include "gui/sources.h"
+#include "pipeline/assemble.h"
 #include "session/store.h"
+#include "synth/ground_truth.h"
 #include "synth/session_writer.h"
+#include "util/atomic_file.h"
 #include "util/file_hash.h"
 
 namespace {
@@ -31,7 +41,8 @@ struct Fixture {
 const Fixture& Data() {
   static Fixture fx = [] {
     Fixture f;
-    const fs::path dir = fs::temp_directory_path() / ("artiface-scrub-bench-" + std::to_string(::getpid()));
+    const fs::path dir =
+        fs::temp_directory_path() / ("artiface-scrub-bench-" + std::to_string(::getpid()));
     fs::remove_all(dir);
     synth::SessionSpec spec;
     spec.out_dir = dir;
@@ -43,7 +54,39 @@ const Fixture& Data() {
     f.db = (dir / "s.db").string();
     session::SessionStore s(f.db);
     s.EnsureReferenceCorpus();
-    s.AddTake({0, s.FindItem("a")->id, 1, f.video.string(), FileContentHash(f.video), f.frames, "", ""}, {});
+    s.PutStationFile(
+        "rig", calib::RigToJson({synth::RigFromJson(ReadFile(dir / "rig.json"), "rig.json"), true,
+                                 "synthetic"}));
+    const auto take = s.AddTake(
+        {0, s.FindItem("a")->id, 1, f.video.string(), FileContentHash(f.video), f.frames, "", ""},
+        {});
+    // Every frame tracked (the truth as results), so that each step draws its points.
+    std::vector<std::string> names;
+    std::map<int64_t, std::vector<synth::TruthPointRow>> by_frame;
+    for (auto& r : synth::ReadTruthPoints(dir / "truth_points.csv")) {
+      if (r.frame == 0) names.push_back(r.name);
+      by_frame[r.frame].push_back(r);
+    }
+    pipeline::PutResultLayout(s, {names, {}});
+    std::vector<session::FrameResult> results;
+    for (auto& [frame, rows] : by_frame) {
+      session::FrameResult fr;
+      fr.frame_index = static_cast<int>(frame);
+      Eigen::Matrix3Xd head(3, static_cast<Eigen::Index>(rows.size())),
+          world(3, static_cast<Eigen::Index>(rows.size()));
+      for (size_t k = 0; k < rows.size(); ++k) {
+        head.col(static_cast<Eigen::Index>(k)) = rows[k].head_mm;
+        world.col(static_cast<Eigen::Index>(k)) = rows[k].world_mm;
+        for (int c = 0; c < 3; ++c) fr.points.push_back(rows[k].head_mm(c));
+      }
+      const Eigen::Matrix4d m = Eigen::umeyama(head, world, false);
+      calib::Rigid3 pose;
+      pose.rotation = m.topLeftCorner<3, 3>();
+      pose.translation = m.topRightCorner<3, 1>();
+      fr.quality_json = gui::QualityWithPose(pose);
+      results.push_back(fr);
+    }
+    s.PutResults(take, results);
     return f;
   }();
   return fx;
@@ -60,27 +103,76 @@ void BM_CopyFrame(benchmark::State& state) {
 void BM_ReaderRandomAccess(benchmark::State& state) {
   capture::RecordingReader reader(Data().video);
   reader.Open();
+  reader.set_cache_frames(0);
   std::mt19937 rng(1);
   for (auto _ : state) {
-    capture::Frame f = reader.ReadAt(static_cast<int64_t>(rng() % static_cast<unsigned>(Data().frames)));
+    capture::Frame f =
+        reader.ReadAt(static_cast<int64_t>(rng() % static_cast<unsigned>(Data().frames)));
     benchmark::DoNotOptimize(f.image.data);
   }
 }
 
+// One scrub step as the user sees it: go to a random frame and paint the page.
 void BM_LabelPageScrub(benchmark::State& state) {
   gui::LabelPage page;
   page.resize(1280, 800);
   page.OpenSession(QString::fromStdString(Data().db));
   std::mt19937 rng(2);
+  size_t drawn = 0;
   for (auto _ : state) {
     page.GoToFrame(static_cast<int>(rng() % static_cast<unsigned>(Data().frames)));
-    page.repaint();  // draw the frame, as the screen would
+    page.repaint();  // draw the frame and its points, as the screen would
+    drawn += page.view()->points().size();
   }
+  state.counters["points_per_step"] =
+      static_cast<double>(drawn) / static_cast<double>(state.iterations());
+}
+
+// One preview frame of the Record page: convert and draw a 1280x720 frame (the source's own
+// cost excluded: measured below).
+void BM_PreviewDraw(benchmark::State& state) {
+  capture::RecordingReader reader(Data().video);
+  reader.Open();
+  const cv::Mat frame = reader.ReadAt(3).image;
+  gui::FrameView view;
+  view.resize(960, 540);
+  view.SetRegions({{0, 0, 640, 720}, {640, 0, 640, 720}});
+  for (auto _ : state) {
+    view.SetFrame(gui::ToQImage(frame));
+    view.repaint();
+  }
+}
+
+// The sources behind the preview: the synthetic camera's rendering and a recording's
+// sequential decoding, frames per second a preview of them can reach at most.
+void BM_SourceSynthetic(benchmark::State& state) {
+  gui::SourceOptions o;
+  o.real_time = false;
+  auto src = gui::OpenSource("synthetic", o);
+  src->Start();
+  capture::Frame f;
+  for (auto _ : state) src->Read(f);
+}
+
+void BM_SourceRecording(benchmark::State& state) {
+  auto src = gui::OpenSource("file:" + Data().video.string());
+  src->Start();
+  capture::Frame f;
+  for (auto _ : state)
+    if (!src->Read(f)) {
+      state.PauseTiming();
+      src = gui::OpenSource("file:" + Data().video.string());
+      src->Start();
+      state.ResumeTiming();
+    }
 }
 
 BENCHMARK(BM_CopyFrame)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReaderRandomAccess)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LabelPageScrub)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PreviewDraw)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SourceSynthetic)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SourceRecording)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

@@ -1,5 +1,9 @@
 // Drives the real widgets of the Model page: build a model from a table, read its table,
 // move a slider, take screenshots and check they are neither blank nor clipped.
+#include "gui/model_page.h"
+
+#include <filesystem>
+
 #include <QApplication>
 #include <QHeaderView>
 #include <QSignalSpy>
@@ -7,13 +11,11 @@
 #include <QTableWidget>
 #include <QTest>
 
-#include <filesystem>
-
 #include "formats/table_io.h"
 #include "gui/face_view.h"
 #include "gui/main_window.h"
-#include "gui/model_page.h"
 #include "model/planted.h"
+#include "screenshot_check.h"
 #include "util/atomic_file.h"
 
 namespace artiface::gui {
@@ -24,7 +26,7 @@ class ModelPageTest : public QObject {
   Q_OBJECT
 
  private:
-  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "gui";
+  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / ("gui" + testing::ScaleSuffix());
   fs::path shots_ = fs::path(ARTIFACE_BINARY_DIR) / "screenshots";
 
   // Not blank: many distinct colours; not clipped: the content reaches neither edge only.
@@ -41,7 +43,8 @@ class ModelPageTest : public QObject {
   void initTestCase() {
     fs::create_directories(dir_);
     fs::create_directories(shots_);
-    WriteFileAtomically(dir_ / "table.csv", formats::FormatObservations(model::PlantedArticulation({}).obs));
+    WriteFileAtomically(dir_ / "table.csv",
+                        formats::FormatObservations(model::PlantedArticulation({}).obs));
   }
 
   void BuildsShowsTableAndMovesTheFace() {
@@ -60,14 +63,16 @@ class ModelPageTest : public QObject {
     QCOMPARE(page->table()->rowCount(), 6);
     QCOMPARE(page->table()->item(0, 0)->text(), QString("jaw1"));
     // The table shows the model's own figures.
-    QCOMPARE(page->table()->item(5, 2)->text().toDouble(), std::round(page->model()->figures[5].cumulative_pct * 100) / 100);
+    QCOMPARE(page->table()->item(5, 2)->text().toDouble(),
+             std::round(page->model()->figures[5].cumulative_pct * 100) / 100);
     QVERIFY(page->table()->item(5, 2)->text().toDouble() > 90.0);
     // Not clipped: every column is wide enough for its header.
     QHeaderView* head = page->table()->horizontalHeader();
     const QFontMetrics fm(head->font());
     for (int c = 0; c < page->table()->columnCount(); ++c) {
       const QString text = page->table()->horizontalHeaderItem(c)->text();
-      QVERIFY2(head->sectionSize(c) >= fm.horizontalAdvance(text), qPrintable("column clipped: " + text));
+      QVERIFY2(head->sectionSize(c) >= fm.horizontalAdvance(text),
+               qPrintable("column clipped: " + text));
     }
     QCOMPARE(page->num_sliders(), 6);
     QCOMPARE(page->correlations()->rowCount(), 6);
@@ -78,7 +83,9 @@ class ModelPageTest : public QObject {
     QVERIFY2(before != after, "moving jaw1 does not change the profile view");
     const QImage shot = w.grab().toImage();
     CheckScreenshot(shot);
-    QVERIFY(shot.save(QString::fromStdString((shots_ / "model-page.png").string())));
+    const QString problem = testing::CheckScreenshot(shot, &w, 20);
+    QVERIFY2(problem.isEmpty(), qPrintable(problem));
+    QVERIFY(shot.save(QString::fromStdString((shots_ / testing::ShotName("model-page")).string())));
     QVERIFY(page->SaveModel(QString::fromStdString((dir_ / "av.json").string())).isEmpty());
     QVERIFY(fs::exists(dir_ / "av.json"));
   }
@@ -91,16 +98,6 @@ class ModelPageTest : public QObject {
     QVERIFY(failed.wait(30000));
     QVERIFY(page.status().contains("/nonexistent/table.csv"));
     QVERIFY(page.model() == nullptr);
-  }
-
-  void OtherPagesSayTheyAreNotReady() {
-    MainWindow w;
-    for (int k = 0; k < 3; ++k) {
-      w.tabs()->setCurrentIndex(k);
-      const QImage shot = w.grab().toImage();
-      QVERIFY(!shot.isNull());
-      QVERIFY(shot.save(QString::fromStdString((shots_ / ("page-" + std::to_string(k) + ".png")).string())));
-    }
   }
 };
 

@@ -1,0 +1,135 @@
+// The Record page: pick a source (the synthetic camera, a file, the camera devices there
+// are), see its format and controls, a live preview with the view regions drawn, the
+// measured frame rate and the drop counters (camera, recorder, preview); the current corpus
+// item shown large for the speaker; record, next, previous, retake. Nothing modal while
+// recording: capture runs on its own thread, frames go to capture::AsyncRecorder, and each
+// recording becomes a take in the session database when it stops.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include <QWidget>
+
+#include "capture/frame_source.h"
+#include "gui/frame_overlay.h"
+#include "session/store.h"
+
+class QCheckBox;
+class QComboBox;
+class QDoubleSpinBox;
+class QLabel;
+class QLineEdit;
+class QPushButton;
+class QSpinBox;
+class QTimer;
+
+namespace artiface::capture {
+class AsyncRecorder;
+}
+namespace artiface::tracking {
+class Tracker;
+}
+
+namespace artiface::gui {
+
+class FrameView;
+
+class RecordPage : public QWidget {
+  Q_OBJECT
+
+ public:
+  explicit RecordPage(QWidget* parent = nullptr);
+  ~RecordPage() override;
+
+  /// Opens (or creates) the session database; error or empty.
+  QString OpenSession(const QString& path);
+  QString session_path() const;
+  /// Opens a source by spec (gui/sources.h) and starts the preview; error or empty.
+  QString StartSource(const QString& spec);
+  void StopSource();
+  bool previewing() const { return running_.load(); }
+
+  /// Starts recording the current item (a new attempt); error or empty.
+  QString StartRecording();
+  /// Stops and adds the take to the session; error or empty.
+  QString StopRecording();
+  bool recording() const;
+  /// Records the current item again (the next attempt); error or empty.
+  QString Retake();
+  void NextItem();
+  void PreviousItem();
+  int item_index() const { return item_; }
+  QString item_code() const;
+
+  std::int64_t frames_captured() const { return captured_.load(); }
+  std::int64_t frames_recorded() const;
+  std::int64_t camera_drops() const { return camera_drops_.load(); }
+  std::int64_t preview_frames() const { return previewed_; }
+  double measured_fps() const { return fps_; }
+  /// True when the session has cameras, view regions and a bead layout: the preview then
+  /// tracks the beads live and draws them.
+  bool live_overlay() const { return tracker_ != nullptr; }
+  QString overlay_state() const { return QString::fromStdString(overlay_state_); }
+  FrameView* view() const { return view_; }
+  QString status() const;
+  session::SessionStore* store() { return store_.get(); }
+
+ Q_SIGNALS:
+  void TakeAdded(qint64 take_id);
+
+ private:
+  void CaptureLoop();
+  void ShowLatest();
+  void UpdateItem();
+  void UpdateCounters();
+  void SetUpTracker();
+
+  std::unique_ptr<session::SessionStore> store_;
+  std::string db_path_;
+  std::vector<session::CorpusItem> items_;
+  int item_ = 0;
+
+  std::unique_ptr<capture::FrameSource> source_;
+  std::thread thread_;
+  std::atomic<bool> running_{false}, stop_{false}, preview_pending_{false}, overlay_on_{true};
+  std::atomic<std::int64_t> captured_{0}, camera_drops_{0};
+  std::mutex mutex_;  // guards latest_, recorder_, error_
+  capture::Frame latest_;
+  std::unique_ptr<capture::AsyncRecorder> recorder_;
+  std::string error_;
+  std::vector<OverlayPoint> live_points_;
+  std::mutex tracker_mutex_;  // guards tracker_ (used by the capture thread)
+  std::unique_ptr<tracking::Tracker> tracker_;
+  std::vector<std::string> marker_names_;
+  std::string overlay_state_;
+  std::int64_t record_first_seq_ = 0;
+  std::string record_path_;
+  int record_attempt_ = 0;
+  std::int64_t previewed_ = 0;
+  double fps_ = 0;
+  std::int64_t fps_count_ = 0;
+  std::int64_t fps_since_ns_ = 0;
+
+  QLineEdit* db_edit_;
+  QComboBox* source_box_;
+  QLineEdit* file_edit_;
+  QDoubleSpinBox* fps_box_;
+  QSpinBox* drop_box_;
+  QPushButton* preview_button_;
+  QLabel* format_;
+  QCheckBox* overlay_box_;
+  FrameView* view_;
+  QLabel* counters_;
+  QLabel* item_label_;
+  QLabel* item_detail_;
+  QPushButton* record_button_;
+  QLabel* status_;
+  QTimer* counter_timer_;
+};
+
+}  // namespace artiface::gui

@@ -1,0 +1,74 @@
+#include "gui/sources.h"
+
+#include <algorithm>
+#include <filesystem>
+
+#include "capture/image_sequence_source.h"
+#include "capture/recording.h"
+#include "capture/video_file_source.h"
+#include "synth/articulation.h"
+#include "synth/live_source.h"
+#include "synth/scene.h"
+
+namespace artiface::gui {
+
+namespace fs = std::filesystem;
+
+std::vector<SourceEntry> ListSources() {
+  std::vector<SourceEntry> out;
+  out.push_back({"synthetic", "Synthetic camera (the synthetic face scene)", true, ""});
+  out.push_back({"file:", "File: a recording (.afv), a video or an image folder", true, ""});
+  std::error_code ec;
+  std::vector<std::string> devices;
+  for (const auto& e : fs::directory_iterator("/dev", ec))
+    if (e.path().filename().string().rfind("video", 0) == 0) devices.push_back(e.path().string());
+  std::sort(devices.begin(), devices.end());
+  for (const auto& d : devices)
+    out.push_back({"v4l2:" + d, "V4L2 camera " + d, false,
+                   "the live camera backends are not in this build yet"});
+  return out;
+}
+
+std::unique_ptr<capture::FrameSource> OpenSource(const std::string& spec,
+                                                 const SourceOptions& options) {
+  if (spec == "synthetic") {
+    auto renderer = std::make_shared<synth::SceneRenderer>(
+        synth::DefaultRig(), synth::DefaultBeadLayout(), synth::SceneOptions{});
+    std::vector<std::string> items;
+    for (const auto& it : synth::ReferenceCorpus()) items.push_back(it.id);
+    synth::LiveSourceOptions lo;
+    lo.fps = options.fps;
+    lo.real_time = options.real_time;
+    lo.drop_every = options.drop_every;
+    auto src = std::make_unique<synth::SyntheticCameraSource>(
+        renderer, synth::GenerateSession(items, 60, 1), lo);
+    src->Open();
+    return src;
+  }
+  if (spec.rfind("file:", 0) == 0) {
+    const fs::path path = spec.substr(5);
+    if (path.empty())
+      throw capture::CaptureError("source '" + spec + "': give a file after 'file:'");
+    if (!fs::exists(path)) throw capture::CaptureError(path.string() + ": no such file or folder");
+    std::unique_ptr<capture::FrameSource> src;
+    if (fs::is_directory(path)) {
+      src = std::make_unique<capture::ImageSequenceSource>(
+          capture::ImageSequenceSource::FromFolder(path, ".png", options.fps));
+    } else if (path.extension() == ".afv") {
+      src = std::make_unique<capture::RecordingReader>(path);
+    } else {
+      src = std::make_unique<capture::VideoFileSource>(path);
+    }
+    src->Open();
+    return src;
+  }
+  for (const char* prefix : {"v4l2:", "libcamera:", "gige:"})
+    if (spec.rfind(prefix, 0) == 0)
+      throw capture::CaptureError("source '" + spec +
+                                  "': the live camera backends are not in this build yet");
+  throw capture::CaptureError(
+      "source '" + spec +
+      "': unknown; use synthetic, file:PATH, v4l2:/dev/videoN, libcamera:ID or gige:ADDRESS");
+}
+
+}  // namespace artiface::gui

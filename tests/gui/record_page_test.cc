@@ -1,0 +1,153 @@
+// Drives the Record page with the synthetic camera: preview with the view regions, the
+// counters, record a take, next item, retake; each recording is a take of the session with
+// every frame readable. Also the window's remembered state.
+#include "gui/record_page.h"
+
+#include <filesystem>
+
+#include <QApplication>
+#include <QSettings>
+#include <QSignalSpy>
+#include <QTabWidget>
+#include <QTest>
+
+#include "calib/rig_io.h"
+#include "capture/recording.h"
+#include "gui/label_page.h"
+#include "gui/main_window.h"
+#include "gui/sources.h"
+#include "screenshot_check.h"
+#include "session/store.h"
+#include "synth/articulation.h"
+#include "synth/scene.h"
+
+namespace artiface::gui {
+
+namespace fs = std::filesystem;
+
+class RecordPageTest : public QObject {
+  Q_OBJECT
+
+ private:
+  fs::path dir_ =
+      fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / ("gui-record" + testing::ScaleSuffix());
+  fs::path shots_ = fs::path(ARTIFACE_BINARY_DIR) / "screenshots";
+
+  static bool WaitFor(const std::function<bool()>& done, int ms) {
+    QElapsedTimer t;
+    t.start();
+    while (!done()) {
+      if (t.elapsed() > ms) return false;
+      QTest::qWait(10);
+    }
+    return true;
+  }
+
+ private Q_SLOTS:
+  void initTestCase() {
+    QSettings("Artiface", "Studio").clear();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    fs::create_directories(shots_);
+  }
+
+  void RecordsTakesFromTheSyntheticCamera() {
+    MainWindow w;
+    w.resize(1280, 800);
+    w.show();
+    QVERIFY(QTest::qWaitForWindowExposed(&w));
+    RecordPage* page = w.record_page();
+    w.tabs()->setCurrentWidget(page);
+    const QString db = QString::fromStdString((dir_ / "s.db").string());
+    {
+      // The synthetic station's rig and bead layout: the preview tracks the beads live.
+      session::SessionStore s(db.toStdString());
+      s.PutStationFile("rig", calib::RigToJson({synth::DefaultRig(), true, "synthetic"}));
+      s.PutStationFile("bead_layout", synth::BeadLayoutToJson(synth::DefaultBeadLayout()));
+    }
+    QVERIFY(w.OpenSession(db).isEmpty());
+    QVERIFY2(page->live_overlay(), qPrintable(page->overlay_state()));
+    QCOMPARE(page->item_code(), QString("i"));
+    QVERIFY2(page->StartSource("synthetic").isEmpty(), qPrintable(page->status()));
+    QVERIFY(WaitFor([&] { return page->preview_frames() >= 3; }, 30000));
+    // Beads found in both views and drawn (the layout has 38 markers).
+    auto both = [&] {
+      int n = 0;
+      for (const OverlayPoint& p : page->view()->points()) n += p.px[0] && p.px[1];
+      return n;
+    };
+    QVERIFY2(WaitFor([&] { return both() >= 15; }, 30000), qPrintable(QString::number(both())));
+    QVERIFY(page->StartRecording().isEmpty());
+    QVERIFY(page->recording());
+    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 5; }, 30000));
+    QSignalSpy added(page, &RecordPage::TakeAdded);
+    QVERIFY2(page->StopRecording().isEmpty(), qPrintable(page->status()));
+    QCOMPARE(added.size(), 1);
+    page->NextItem();
+    QCOMPARE(page->item_code(), QString("e"));
+    QVERIFY(page->StartRecording().isEmpty());
+    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
+    QVERIFY(page->Retake().isEmpty());  // stops take 1 of "e", starts take 2
+    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
+    QVERIFY(page->StopRecording().isEmpty());
+    QApplication::processEvents();
+    const QImage shot = w.grab().toImage();
+    const QString problem = testing::CheckScreenshot(shot, &w);
+    QVERIFY2(problem.isEmpty(), qPrintable(problem));
+    QVERIFY(
+        shot.save(QString::fromStdString((shots_ / testing::ShotName("record-page")).string())));
+    page->StopSource();
+
+    session::SessionStore other(db.toStdString());
+    const auto takes = other.Takes();
+    QCOMPARE(static_cast<int>(takes.size()), 3);
+    QCOMPARE(takes[2].attempt, 2);
+    QCOMPARE(takes[2].item_id, other.FindItem("e")->id);
+    for (const session::Take& t : takes) {
+      capture::RecordingReader r(t.video_path);
+      r.Open();
+      QCOMPARE(static_cast<int>(r.FrameCount()), t.frame_count);
+      QCOMPARE(static_cast<int>(other.Frames(t.id).size()), t.frame_count);
+      QVERIFY(!r.ReadAt(t.frame_count - 1).image.empty());
+    }
+    QVERIFY(takes[0].frame_count >= 5);
+    // The Label page lists the new takes.
+    QCOMPARE(w.label_page()->num_takes(), 3);
+    w.tabs()->setCurrentIndex(2);
+    w.SaveState();
+  }
+
+  void TheWindowRemembersItsState() {
+    // After the test above: page 2 and the session are restored.
+    MainWindow w;
+    QCOMPARE(w.tabs()->currentIndex(), 2);
+    QCOMPARE(w.label_page()->num_takes(), 3);
+    QCOMPARE(w.record_page()->session_path(), QString::fromStdString((dir_ / "s.db").string()));
+  }
+
+  void BadSourcesAreRefusedWithAMessage() {
+    RecordPage page;
+    QString err = page.StartSource("file:/nonexistent/take.afv");
+    QVERIFY2(err.contains("/nonexistent/take.afv"), qPrintable(err));
+    err = page.StartSource("v4l2:/dev/video9");
+    QVERIFY2(err.contains("v4l2:/dev/video9"), qPrintable(err));
+    err = page.StartSource("nonsense");
+    QVERIFY2(err.contains("unknown"), qPrintable(err));
+    QVERIFY(page.StartRecording().contains("session"));
+  }
+
+  void PlaysAFile() {
+    // A recording made above, as a source: it ends, and the preview stops by itself.
+    session::SessionStore s((dir_ / "s.db").string());
+    const auto takes = s.Takes();
+    RecordPage page;
+    QVERIFY(page.StartSource(QString::fromStdString("file:" + takes[0].video_path)).isEmpty());
+    QVERIFY(WaitFor([&] { return !page.previewing(); }, 30000));
+    QCOMPARE(page.frames_captured(), static_cast<std::int64_t>(takes[0].frame_count));
+  }
+};
+
+}  // namespace artiface::gui
+
+QTEST_MAIN(artiface::gui::RecordPageTest)
+#include "record_page_test.moc"
