@@ -12,6 +12,7 @@
 
 #include <Eigen/Geometry>
 #include <QApplication>
+#include <QElapsedTimer>
 #include <benchmark/benchmark.h>
 
 #include "calib/rig_io.h"
@@ -19,6 +20,7 @@
 #include "gui/frame_overlay.h"
 #include "gui/image_convert.h"
 #include "gui/label_page.h"
+#include "gui/record_page.h"
 #include "gui/sources.h"
 #include "pipeline/assemble.h"
 #include "session/store.h"
@@ -34,7 +36,8 @@ using namespace artiface;
 
 struct Fixture {
   fs::path video;
-  std::string db;
+  std::string db;       // rig and tracked results
+  std::string db_live;  // rig and bead layout: the Record page tracks the preview live
   int frames = 0;
 };
 
@@ -87,6 +90,10 @@ const Fixture& Data() {
       results.push_back(fr);
     }
     s.PutResults(take, results);
+    f.db_live = (dir / "live.db").string();
+    session::SessionStore live(f.db_live);
+    live.PutStationFile("rig", *s.StationFile("rig"));
+    live.PutStationFile("bead_layout", ReadFile(dir / "beads.json"));
     return f;
   }();
   return fx;
@@ -116,6 +123,7 @@ void BM_ReaderRandomAccess(benchmark::State& state) {
 void BM_LabelPageScrub(benchmark::State& state) {
   gui::LabelPage page;
   page.resize(1280, 800);
+  page.show();  // a hidden widget does not paint
   page.OpenSession(QString::fromStdString(Data().db));
   std::mt19937 rng(2);
   size_t drawn = 0;
@@ -136,6 +144,7 @@ void BM_PreviewDraw(benchmark::State& state) {
   const cv::Mat frame = reader.ReadAt(3).image;
   gui::FrameView view;
   view.resize(960, 540);
+  view.show();
   view.SetRegions({{0, 0, 640, 720}, {640, 0, 640, 720}});
   for (auto _ : state) {
     view.SetFrame(gui::ToQImage(frame));
@@ -167,12 +176,35 @@ void BM_SourceRecording(benchmark::State& state) {
     }
 }
 
+// The Record page's whole preview loop on a recording played as fast as it decodes: capture
+// thread (decode, and with arg 1 the live bead tracking), hand-over, conversion and drawing.
+// Counters: frames captured and frames drawn per second of wall time.
+void BM_RecordPagePreview(benchmark::State& state) {
+  for (auto _ : state) {
+    gui::RecordPage page;
+    page.resize(1280, 800);
+    page.show();
+    page.OpenSession(QString::fromStdString(state.range(0) ? Data().db_live : Data().db));
+    if (state.range(0) && !page.live_overlay())
+      state.SkipWithError(page.overlay_state().toStdString().c_str());
+    QElapsedTimer t;
+    t.start();
+    page.StartSource(QString::fromStdString("file:" + Data().video.string()));
+    while (page.previewing()) QApplication::processEvents(QEventLoop::AllEvents, 5);
+    QApplication::processEvents();
+    const double s = static_cast<double>(t.nsecsElapsed()) / 1e9;
+    state.counters["captured_fps"] = static_cast<double>(page.frames_captured()) / s;
+    state.counters["shown_fps"] = static_cast<double>(page.preview_frames()) / s;
+  }
+}
+
 BENCHMARK(BM_CopyFrame)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_ReaderRandomAccess)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_LabelPageScrub)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_PreviewDraw)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SourceSynthetic)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_SourceRecording)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_RecordPagePreview)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
