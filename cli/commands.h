@@ -12,6 +12,7 @@ void RegisterSynthCommands(CLI::App& app);
 void RegisterSessionCommands(CLI::App& app);
 void RegisterCalibCommands(CLI::App& app);
 void RegisterCaptureCommands(CLI::App& app);
+void RegisterTrackCommand(CLI::App& app);
 /// Adds `synth calibration` under the existing `synth` subcommand.
 void RegisterSynthCalibrationCommand(CLI::App& synth_subcommand);
 

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   artiface::cli::RegisterSynthCalibrationCommand(*app.get_subcommand("synth"));
   artiface::cli::RegisterCalibCommands(app);
   artiface::cli::RegisterCaptureCommands(app);
+  artiface::cli::RegisterTrackCommand(app);
   artiface::cli::RegisterSessionCommands(app);
   artiface::cli::RegisterModelCommands(app);
   artiface::cli::RegisterDemoCommand(app);

@@ -139,13 +139,20 @@ BeadLayout DefaultBeadLayout() {
     m.larynx_weight = std::exp(-((z + 82) / 14) * ((z + 82) / 14));
     layout.skin.push_back(m);
   }
-  layout.references.push_back(SkinMarker("ref1", 4, 64, r));
-  layout.references.push_back(SkinMarker("ref2", 30, 88, r));
-  layout.references.push_back(SkinMarker("ref3", 56, 36, r));
+  // Head references on skin that does not move with speech, each facing both views (away
+  // from the midline, which is the face's outline in the profile view) and spread as wide as
+  // the visible half-face allows: lateral forehead, the flank of the nose at the cheek, and
+  // the cheekbone. A wide triangle keeps the head frame's error small at the incisor.
+  layout.references.push_back(SkinMarker("ref1", 42, 80, r));
+  layout.references.push_back(SkinMarker("ref2", 14, 35, r));
+  layout.references.push_back(SkinMarker("ref3", 50, 25, r));
   // Splint markers in the splint frame (origin: lower-incisor tip in occlusion): the splint
-  // leaves the mouth and bends down in front of the chin, clear of the lips.
+  // leaves the mouth and bends down in front of the chin, clear of the lips; its arms are
+  // spread (about 40 mm) so that the jaw pose is well determined at the incisor, and no
+  // marker sits over the dark, low-chroma skin of the left jaw line in the front view or
+  // over a chin bead.
   const std::array<Eigen::Vector3d, 3> splint{
-      Eigen::Vector3d(34, 0, -36), Eigen::Vector3d(44, 16, -46), Eigen::Vector3d(38, -14, -56)};
+      Eigen::Vector3d(30, -8, -26), Eigen::Vector3d(46, -30, -44), Eigen::Vector3d(42, -4, -66)};
   for (int i = 0; i < 3; ++i) {
     LayoutMarker m;
     m.name = "splint" + std::to_string(i + 1);

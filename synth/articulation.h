@@ -64,8 +64,8 @@ struct BeadLayout {
 };
 
 /// The default layout: 32 skin beads on the midline-left of the face where both views see
-/// them, references at nasion, left forehead and left cheekbone, three splint markers in
-/// front of the chin.
+/// them, references on the left forehead, the left flank of the nose and the left cheekbone
+/// (all seen in both views), three splint markers in front of the chin.
 BeadLayout DefaultBeadLayout();
 
 /// Writes / reads the layout as JSON. Reading throws InputError naming the file and field.

@@ -1,7 +1,10 @@
 #include "tracking/tracker.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
+#include "tracking/assignment.h"
 #include "util/error.h"
 
 namespace artiface::tracking {
@@ -25,9 +28,17 @@ Tracker::Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 
 
 void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
   if (images.size() != layout_.markers.size()) {
-    throw InputError("initial labelling: " + std::to_string(images.size()) + " markers given, the layout has " +
-                     std::to_string(layout_.markers.size()));
+    throw InputError("initial labelling: " + std::to_string(images.size()) +
+                     " markers given, the layout has " + std::to_string(layout_.markers.size()));
   }
+  // The head (and jaw) pose of the labelled frame, from the labelled references (and splint
+  // markers): it gives the beads' expected sizes and the 3D predictions of the markers not
+  // labelled. Clicks are a pixel or so off: a looser residual bound.
+  GeometryOptions loose = options_.geometry;
+  loose.max_residual_px = std::max(loose.max_residual_px, 3.0);
+  const FrameGeometry g = ComputeFrameGeometry(cameras_, layout_, images, loose);
+  if (g.head_valid) world_from_head_ = g.world_from_head;
+  if (g.jaw_valid) head_from_splint_ = g.head_from_splint;
   for (size_t i = 0; i < images.size(); ++i)
     for (size_t v = 0; v < 2; ++v) {
       ViewTrack& vt = tracks_[i].views[v];
@@ -57,11 +68,10 @@ std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
 TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   const calib::Intrinsics& k = cameras_[0].intrinsics;
   if (bgr.type() != CV_8UC3 || bgr.cols != k.width_px || bgr.rows != k.height_px) {
-    throw InputError("frame " + std::to_string(frame) + ": expected a " +
-                     std::to_string(k.width_px) + "x" + std::to_string(k.height_px) +
-                     " BGR image, got " + std::to_string(bgr.cols) + "x" +
-                     std::to_string(bgr.rows) + " with " + std::to_string(bgr.channels()) +
-                     " channel(s)");
+    throw InputError(
+        "frame " + std::to_string(frame) + ": expected a " + std::to_string(k.width_px) + "x" +
+        std::to_string(k.height_px) + " BGR image, got " + std::to_string(bgr.cols) + "x" +
+        std::to_string(bgr.rows) + " with " + std::to_string(bgr.channels()) + " channel(s)");
   }
   const size_t n = layout_.markers.size();
   TrackedFrame out;
@@ -71,8 +81,15 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
 
   // 1. Predict and measure every marker in both views.
   std::array<std::vector<Eigen::Vector2d>, 2> predicted;
-  predicted[0].resize(n);
-  predicted[1].resize(n);
+  std::array<std::vector<double>, 2> gates;  // search radius used per marker and view
+  std::array<std::vector<BeadPrior>, 2> priors;
+  std::array<std::vector<BeadDetectorOptions>, 2> bead_opts;
+  for (size_t v = 0; v < 2; ++v) {
+    predicted[v].resize(n);
+    gates[v].assign(n, 0.0);
+    priors[v].resize(n);
+    bead_opts[v].resize(n);
+  }
   for (size_t i = 0; i < n; ++i) {
     MarkerTrack& t = tracks_[i];
     std::optional<Eigen::Vector3d> world;
@@ -81,13 +98,14 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       BeadPrior prior;
       BeadDetectorOptions bead_options = options_.bead;
       if (vt.last_px) {
-        prior.predicted_px = vt.previous_px ? Eigen::Vector2d(2 * *vt.last_px - *vt.previous_px)
-                                            : *vt.last_px;
+        prior.predicted_px =
+            vt.previous_px ? Eigen::Vector2d(2 * *vt.last_px - *vt.previous_px) : *vt.last_px;
         prior.radius_px = vt.radius_px;
       } else if (vt.seen_px) {
         // Missed recently (hidden, or a labelling click): search around the last sighting,
         // wider with every missed frame.
-        prior.predicted_px = *vt.seen_px;
+        // The last image velocity carries on through the gap (a jaw bead keeps moving).
+        prior.predicted_px = *vt.seen_px + static_cast<double>(vt.frames_missed) * vt.velocity_px;
         if (vt.radius_px > 0) {
           prior.radius_px = vt.radius_px;
         } else {
@@ -98,8 +116,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
           prior.radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
                             layout_.bead_diameter_mm / cam.z();
         }
-        bead_options.search_radius_px =
-            std::min(options_.reacquire_radius_px, options_.bead.search_radius_px + vt.frames_missed);
+        bead_options.search_radius_px = std::min(options_.reacquire_radius_px,
+                                                 options_.bead.search_radius_px + vt.frames_missed);
       } else {
         if (!world) world = PredictWorld(i);
         const auto px = cameras_[static_cast<size_t>(v)].Project(*world);
@@ -112,36 +130,48 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         bead_options.search_radius_px = options_.reacquire_radius_px;
         out.quality.cold = true;
       }
-      if (!regions_[static_cast<size_t>(v)].contains(
-              cv::Point(static_cast<int>(prior.predicted_px.x()),
-                        static_cast<int>(prior.predicted_px.y()))))
+      if (!regions_[static_cast<size_t>(v)].contains(cv::Point(
+              static_cast<int>(prior.predicted_px.x()), static_cast<int>(prior.predicted_px.y()))))
         continue;
       prior.colour_bgr = layout_.markers[i].colour_bgr;
       prior.region = regions_[static_cast<size_t>(v)];
       prior.shaded_fit = options_.shaded_fit[static_cast<size_t>(v)];
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
-      out.beads[i][static_cast<size_t>(v)] = MeasureBead(bgr, prior, bead_options);
-      out.flags[i].detection[static_cast<size_t>(v)] = out.beads[i][static_cast<size_t>(v)].status;
+      gates[static_cast<size_t>(v)][i] = bead_options.search_radius_px;
+      priors[static_cast<size_t>(v)][i] = prior;
+      bead_opts[static_cast<size_t>(v)][i] = bead_options;
+    }
+  }
+  // No search reaches halfway to another marker's prediction: a marker whose bead is hidden
+  // must not find its neighbour's instead.
+  for (size_t v = 0; v < 2; ++v) {
+    for (size_t i = 0; i < n; ++i) {
+      if (!out.flags[i].predicted[v]) continue;
+      double& gate = gates[v][i];
+      for (size_t j = 0; j < n; ++j) {
+        if (j == i || !out.flags[j].predicted[v]) continue;
+        gate = std::min(gate,
+                        options_.neighbour_fraction * (predicted[v][j] - predicted[v][i]).norm());
+      }
+      gate = std::max(gate, options_.min_search_radius_px);
+      bead_opts[v][i].search_radius_px = gate;
+      out.beads[i][v] = MeasureBead(bgr, priors[v][i], bead_opts[v][i]);
+      out.flags[i].detection[v] = out.beads[i][v].status;
     }
   }
 
-  // 2. One bead, one marker: of two markers measuring the same bead, the one nearer its
-  // prediction keeps it.
-  for (size_t v = 0; v < 2; ++v) {
-    for (size_t i = 0; i < n; ++i) {
-      if (!out.beads[i][v].found()) continue;
-      for (size_t j = i + 1; j < n; ++j) {
-        if (!out.beads[j][v].found()) continue;
-        const double limit = options_.duplicate_fraction *
-                             std::max(out.beads[i][v].radius_px, out.beads[j][v].radius_px);
-        if ((out.beads[i][v].centre_px - out.beads[j][v].centre_px).norm() > limit) continue;
-        const double di = (out.beads[i][v].centre_px - predicted[v][i]).norm();
-        const double dj = (out.beads[j][v].centre_px - predicted[v][j]).norm();
-        out.flags[di <= dj ? j : i].ambiguous[v] = true;
-      }
-    }
-  }
+  // 2. One bead, one marker, per view: the beads found (measures of one bead by several
+  // markers merged) are assigned to the markers by minimum total squared distance to the
+  // predictions (MinCostAssignment), each marker within its search gate. A marker left
+  // without a bead is flagged ambiguous. Only markers that see another marker's bead within
+  // their gate take part (usually none, and then nothing changes).
+  for (size_t v = 0; v < 2; ++v) AssignBeads(static_cast<int>(v), predicted[v], gates[v], out);
+
+  // 2b. Re-acquisition with this frame's head pose: a marker not measured in a view is
+  // searched for again at its 3D prediction through the head pose fitted to this frame's
+  // references (and the jaw pose to its splint markers), not at its stale last sighting.
+  Reacquire(bgr, predicted, gates, out);
 
   // 3. Triangulation (the epipolar check), head frame, jaw.
   std::vector<MarkerImages> images(n);
@@ -150,6 +180,25 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (out.beads[i][v].found() && !out.flags[i].ambiguous[v])
         images[i].image_px[v] = out.beads[i][v].centre_px;
   out.geometry = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
+  // Identity check in 3D: a marker whose head-frame position jumped farther than any
+  // articulator moves since it was last placed has taken another bead; it is dropped and
+  // flagged inconsistent (the geometry is then computed without it).
+  std::vector<char> jumped(n, 0);
+  if (out.geometry.head_valid) {
+    bool any = false;
+    for (size_t i = 0; i < n; ++i) {
+      const MarkerPoint& p = out.geometry.markers[i];
+      const MarkerTrack& t = tracks_[i];
+      if (!p.valid || !t.head_mm || frame <= t.head_frame) continue;
+      const double frames = static_cast<double>(std::min<int64_t>(frame - t.head_frame, 10));
+      if ((p.head_mm - *t.head_mm).norm() > options_.max_step_mm * frames) {
+        jumped[i] = 1;
+        any = true;
+        images[i] = MarkerImages{};
+      }
+    }
+    if (any) out.geometry = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
+  }
 
   // 4. Flags, quality and the track update.
   FrameQuality& q = out.quality;
@@ -159,16 +208,18 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   for (size_t i = 0; i < n; ++i) {
     MarkerFlags& f = out.flags[i];
     const MarkerPoint& p = out.geometry.markers[i];
-    if (images[i].image_px[0] && images[i].image_px[1] && !p.valid) f.inconsistent = true;
+    if ((images[i].image_px[0] && images[i].image_px[1] && !p.valid) || jumped[i])
+      f.inconsistent = true;
     if (f.missing()) ++q.missing;
     if (f.ambiguous[0] || f.ambiguous[1]) ++q.ambiguous;
     if (f.inconsistent) ++q.inconsistent;
     if (p.valid) {
       ss += p.residual_px * p.residual_px;
       ++n_res;
-      q.max_triangulation_residual_px = std::isnan(q.max_triangulation_residual_px)
-                                            ? p.residual_px
-                                            : std::max(q.max_triangulation_residual_px, p.residual_px);
+      q.max_triangulation_residual_px =
+          std::isnan(q.max_triangulation_residual_px)
+              ? p.residual_px
+              : std::max(q.max_triangulation_residual_px, p.residual_px);
     }
     MarkerTrack& t = tracks_[i];
     for (size_t v = 0; v < 2; ++v) {
@@ -178,6 +229,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (images[i].image_px[v] && !f.inconsistent) {
         vt.previous_px = vt.last_px;
         vt.last_px = images[i].image_px[v];
+        vt.velocity_px = vt.previous_px ? Eigen::Vector2d(*vt.last_px - *vt.previous_px)
+                                        : Eigen::Vector2d::Zero();
         vt.seen_px = vt.last_px;
         vt.frames_missed = 0;
         vt.radius_px = out.beads[i][v].radius_px;
@@ -187,7 +240,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         ++vt.frames_missed;
       }
     }
-    if (p.valid && out.geometry.head_valid) t.head_mm = p.head_mm;
+    if (p.valid && out.geometry.head_valid) {
+      t.head_mm = p.head_mm;
+      t.head_frame = frame;
+    }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);
   q.head_valid = out.geometry.head_valid;
@@ -197,6 +253,167 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   if (out.geometry.head_valid) world_from_head_ = out.geometry.world_from_head;
   if (out.geometry.jaw_valid) head_from_splint_ = out.geometry.head_from_splint;
   return out;
+}
+
+void Tracker::AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicted,
+                          const std::vector<double>& gates, TrackedFrame& out) const {
+  const auto v = static_cast<size_t>(view);
+  const size_t n = out.beads.size();
+  // The distinct beads found: measures closer than the duplicate limit are one bead (the
+  // first measure stands for it).
+  std::vector<int> bead_of(n, -1);
+  std::vector<size_t> beads;  // the marker whose measure represents each bead
+  for (size_t i = 0; i < n; ++i) {
+    if (!out.beads[i][v].found()) continue;
+    for (size_t b = 0; b < beads.size() && bead_of[i] < 0; ++b) {
+      const BeadMeasurement& m = out.beads[beads[b]][v];
+      const double limit =
+          options_.duplicate_fraction * std::max(m.radius_px, out.beads[i][v].radius_px);
+      if ((m.centre_px - out.beads[i][v].centre_px).norm() <= limit)
+        bead_of[i] = static_cast<int>(b);
+    }
+    if (bead_of[i] < 0) {
+      bead_of[i] = static_cast<int>(beads.size());
+      beads.push_back(i);
+    }
+  }
+  // Markers in conflict: a bead of another marker lies within the gate (or the bead is shared).
+  std::vector<size_t> rows;
+  std::vector<char> in_conflict(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    if (!out.flags[i].predicted[v]) continue;
+    for (size_t b = 0; b < beads.size(); ++b) {
+      if (static_cast<int>(b) == bead_of[i]) {
+        if (std::count(bead_of.begin(), bead_of.end(), static_cast<int>(b)) < 2) continue;
+      } else if ((out.beads[beads[b]][v].centre_px - predicted[i]).norm() > gates[i]) {
+        continue;
+      }
+      in_conflict[i] = 1;
+      break;
+    }
+    if (in_conflict[i]) rows.push_back(i);
+  }
+  if (rows.empty()) return;
+  std::vector<size_t> cols;
+  std::vector<int> col_of_bead(beads.size(), -1);
+  for (size_t i : rows) {
+    for (size_t b = 0; b < beads.size(); ++b) {
+      if (col_of_bead[b] >= 0) continue;
+      if ((out.beads[beads[b]][v].centre_px - predicted[i]).norm() > gates[i] &&
+          bead_of[i] != static_cast<int>(b))
+        continue;
+      col_of_bead[b] = static_cast<int>(cols.size());
+      cols.push_back(b);
+    }
+  }
+  double max_gate = 0;
+  for (size_t i : rows) max_gate = std::max(max_gate, gates[i]);
+  const double unassigned = 4 * max_gate * max_gate + 1;
+  Eigen::MatrixXd cost = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(rows.size()),
+                                                   static_cast<Eigen::Index>(cols.size()),
+                                                   std::numeric_limits<double>::infinity());
+  for (size_t r = 0; r < rows.size(); ++r)
+    for (size_t c = 0; c < cols.size(); ++c) {
+      const double d = (out.beads[beads[cols[c]]][v].centre_px - predicted[rows[r]]).norm();
+      if (d <= gates[rows[r]])
+        cost(static_cast<Eigen::Index>(r), static_cast<Eigen::Index>(c)) = d * d;
+    }
+  const std::vector<int> assigned = MinCostAssignment(cost, unassigned);
+  std::vector<BeadMeasurement> taken(rows.size());
+  for (size_t r = 0; r < rows.size(); ++r)
+    if (assigned[r] >= 0) taken[r] = out.beads[beads[cols[static_cast<size_t>(assigned[r])]]][v];
+  for (size_t r = 0; r < rows.size(); ++r) {
+    const size_t i = rows[r];
+    if (assigned[r] >= 0) {
+      out.beads[i][v] = taken[r];
+      out.flags[i].detection[v] = BeadStatus::kFound;
+    } else if (out.beads[i][v].found()) {
+      out.flags[i].ambiguous[v] = true;  // its bead went to a marker predicted nearer
+    }
+  }
+}
+
+void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
+                        std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const {
+  const size_t n = out.beads.size();
+  auto measured = [&](size_t i, size_t v) {
+    return out.beads[i][v].found() && !out.flags[i].ambiguous[v];
+  };
+  bool any_missing = false;
+  for (size_t i = 0; i < n && !any_missing; ++i)
+    for (size_t v = 0; v < 2; ++v)
+      if (!measured(i, v)) any_missing = true;
+  if (!any_missing) return;
+  std::vector<MarkerImages> images(n);
+  for (size_t i = 0; i < n; ++i)
+    for (size_t v = 0; v < 2; ++v)
+      if (measured(i, v)) images[i].image_px[v] = out.beads[i][v].centre_px;
+  const FrameGeometry g = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
+  if (!g.head_valid) return;
+  for (size_t i = 0; i < n; ++i) {
+    const MarkerSpec& m = layout_.markers[i];
+    Eigen::Vector3d head;
+    if (m.kind == MarkerKind::kSplint) {
+      if (g.jaw_valid) {
+        head = g.head_from_splint * m.rest_mm;
+      } else if (tracks_[i].head_mm) {
+        head = *tracks_[i].head_mm;
+      } else {
+        continue;
+      }
+    } else if (tracks_[i].head_mm) {
+      head = *tracks_[i].head_mm;
+    } else {
+      head = m.rest_mm;
+    }
+    const Eigen::Vector3d world = g.world_from_head * head;
+    for (size_t v = 0; v < 2; ++v) {
+      if (measured(i, v)) continue;
+      const auto px = cameras_[v].Project(world);
+      const Eigen::Vector3d cam = cameras_[v].cam_from_world * world.homogeneous();
+      if (!px || cam.z() <= 0) continue;
+      if (!regions_[v].contains(cv::Point(static_cast<int>(px->x()), static_cast<int>(px->y()))))
+        continue;
+      BeadPrior prior;
+      prior.predicted_px = *px;
+      prior.radius_px = cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / cam.z();
+      prior.colour_bgr = m.colour_bgr;
+      prior.region = regions_[v];
+      prior.shaded_fit = options_.shaded_fit[v];
+      BeadDetectorOptions bead_options = options_.bead;
+      bead_options.search_radius_px = options_.reacquire_radius_px;
+      for (size_t j = 0; j < n; ++j) {
+        if (j == i || !out.flags[j].predicted[v]) continue;
+        const Eigen::Vector2d other = measured(j, v) ? out.beads[j][v].centre_px : predicted[v][j];
+        bead_options.search_radius_px = std::min(
+            bead_options.search_radius_px, options_.neighbour_fraction * (other - *px).norm());
+      }
+      if (bead_options.search_radius_px < options_.min_search_radius_px) continue;
+      const BeadMeasurement b = MeasureBead(bgr, prior, bead_options);
+      out.flags[i].predicted[v] = true;
+      if (!b.found()) {
+        if (!out.flags[i].ambiguous[v]) {
+          out.beads[i][v] = b;
+          out.flags[i].detection[v] = b.status;
+        }
+        continue;
+      }
+      // Not a bead another marker holds.
+      bool free = true;
+      for (size_t j = 0; j < n && free; ++j) {
+        if (j == i || !measured(j, v)) continue;
+        const double limit =
+            options_.duplicate_fraction * std::max(b.radius_px, out.beads[j][v].radius_px);
+        if ((out.beads[j][v].centre_px - b.centre_px).norm() <= limit) free = false;
+      }
+      if (!free) continue;
+      out.beads[i][v] = b;
+      out.flags[i].detection[v] = BeadStatus::kFound;
+      out.flags[i].ambiguous[v] = false;
+      predicted[v][i] = *px;
+      gates[v][i] = bead_options.search_radius_px;
+    }
+  }
 }
 
 }  // namespace artiface::tracking

@@ -30,8 +30,17 @@ struct TrackerOptions {
   /// Search radius (px) when the marker is predicted from its 3D position (cold start,
   /// after a loss) rather than from its own image track.
   double reacquire_radius_px = 6.0;
+  /// No search radius exceeds this fraction of the distance to another marker's prediction
+  /// in the view (nor falls below min_search_radius_px).
+  double neighbour_fraction = 0.4;
+  double min_search_radius_px = 1.5;
+  /// The most a marker moves in the head frame per frame (mm): a larger step means it took
+  /// another bead (flagged inconsistent, not used).
+  double max_step_mm = 4.0;
   /// Two markers whose measured centres lie closer than this fraction of the bead radius
-  /// claim the same bead: the one farther from its prediction is dropped as ambiguous.
+  /// claim the same bead; the beads are then assigned to the markers by minimum total
+  /// squared distance to their predictions (optimal assignment), and a marker left without
+  /// a bead is flagged ambiguous.
   double duplicate_fraction = 1.0;
   /// Per view (front, profile): the lamps light the beads from the camera's side, so that
   /// the shaded-sphere fit may be used (BeadPrior::shaded_fit).
@@ -60,7 +69,7 @@ struct FrameQuality {
   double jaw_fit_rms_mm = kNaN;
   bool head_valid = false;  // false: no face / references lost (the frame is not measured)
   bool jaw_valid = false;
-  bool cold = false;        // predicted from 3D (cold start or after a loss) for some marker
+  bool cold = false;  // predicted from 3D (cold start or after a loss) for some marker
 };
 
 struct TrackedFrame {
@@ -81,8 +90,10 @@ class Tracker {
           TrackerOptions options = {});
 
   /// The initial labelling from clicks (or a labelled reference frame): each marker's
-  /// approximate image per view (within the reacquire radius). Without it, the cold start
-  /// projects the layout at the initial head pose.
+  /// approximate image per view (within the reacquire radius). The head pose (and the jaw
+  /// pose) is fitted to the labelled references (splint markers) when they are labelled in
+  /// both views, replacing the initial head pose. Without it, the cold start projects the
+  /// layout at the initial head pose.
   void SetInitialImages(const std::vector<MarkerImages>& images);
 
   /// Tracks one BGR frame (CV_8UC3, the cameras' size). Throws InputError naming the frame
@@ -93,24 +104,30 @@ class Tracker {
 
  private:
   struct ViewTrack {
-    std::optional<Eigen::Vector2d> last_px, previous_px;  // the last two measures, if consecutive
-    std::optional<Eigen::Vector2d> seen_px;  // the last measure, however old
-    int frames_missed = 0;                   // since seen_px
+    std::optional<Eigen::Vector2d> last_px, previous_px;    // the last two measures, if consecutive
+    std::optional<Eigen::Vector2d> seen_px;                 // the last measure, however old
+    int frames_missed = 0;                                  // since seen_px
+    Eigen::Vector2d velocity_px = Eigen::Vector2d::Zero();  // at seen_px (px per frame)
     double radius_px = 0;
   };
   struct MarkerTrack {
     std::array<ViewTrack, 2> views;
     std::optional<Eigen::Vector3d> head_mm;  // last measured position in the head frame
+    int64_t head_frame = 0;                  // the frame of head_mm
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+  void AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicted,
+                   const std::vector<double>& gates, TrackedFrame& out) const;
+  void Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
+                 std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const;
 
   std::array<calib::ViewCamera, 2> cameras_;
   std::array<cv::Rect, 2> regions_;
   TrackingLayout layout_;
   TrackerOptions options_;
   std::vector<MarkerTrack> tracks_;
-  calib::Rigid3 world_from_head_;      // last valid (or initial)
+  calib::Rigid3 world_from_head_;  // last valid (or initial)
   std::optional<calib::Rigid3> head_from_splint_;
 };
 

@@ -1,3 +1,4 @@
 artiface_add_test(NAME tracking/beads SRCS beads_test.cc LINK Artiface::tracking Artiface::synth)
 artiface_add_test(NAME tracking/geometry SRCS geometry_test.cc LINK Artiface::tracking Artiface::synth)
 artiface_add_test(NAME tracking/tracker SRCS tracker_test.cc LINK Artiface::tracking Artiface::synth)
+artiface_add_test(NAME tracking/assignment SRCS assignment_test.cc LINK Artiface::tracking)

@@ -24,7 +24,8 @@ namespace {
 
 TEST(FitRigid, RecoversAKnownTransformAndReportsTheResidual) {
   calib::Rigid3 truth;
-  truth.rotation = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
+  truth.rotation =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 2, -0.5).normalized()).toRotationMatrix();
   truth.translation = Eigen::Vector3d(10, -20, 470);
   const std::vector<Eigen::Vector3d> from{{4, 0, 64}, {30, 20, 88}, {56, 40, 36}};
   std::vector<Eigen::Vector3d> to;
@@ -41,20 +42,23 @@ TEST(FitRigid, RecoversAKnownTransformAndReportsTheResidual) {
   ASSERT_TRUE(fit.valid);
   EXPECT_GT(fit.rms_residual_mm, 0.05);
   // Collinear points leave a rotation undetermined.
-  EXPECT_FALSE(FitRigid({{0, 0, 0}, {1, 1, 1}, {2, 2, 2}}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}}).valid);
+  EXPECT_FALSE(
+      FitRigid({{0, 0, 0}, {1, 1, 1}, {2, 2, 2}}, {{0, 0, 0}, {1, 1, 1}, {2, 2, 2}}).valid);
   EXPECT_FALSE(FitRigid({{0, 0, 0}, {1, 0, 0}}, {{0, 0, 0}, {1, 0, 0}}).valid);
 }
 
 TEST(Layout, ReadsTheSynthLayoutAndNamesBadFields) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
-  const TrackingLayout layout = TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "l.json");
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "l.json");
   EXPECT_EQ(layout.IndicesOf(MarkerKind::kSkin).size(), synth_layout.skin.size());
   EXPECT_EQ(layout.IndicesOf(MarkerKind::kReference).size(), 3u);
   EXPECT_EQ(layout.IndicesOf(MarkerKind::kSplint).size(), synth_layout.splint.size());
   EXPECT_EQ(layout.IndexOf("ref2"), static_cast<int>(synth_layout.skin.size()) + 1);
   EXPECT_LT((layout.incisor_in_splint_mm - synth_layout.incisor_in_splint_mm).norm(), 1e-12);
   try {
-    TrackingLayoutFromJson(R"({"format": "artiface-bead-layout", "bead_diameter_mm": 3})", "bad.json");
+    TrackingLayoutFromJson(R"({"format": "artiface-bead-layout", "bead_diameter_mm": 3})",
+                           "bad.json");
     FAIL() << "expected InputError";
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos);
@@ -80,7 +84,8 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
   synth::SceneOptions options;  // noise sigma 2, blur 0.6 px, head motion on
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, options);
-  const TrackingLayout layout = TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
   const auto cameras = calib::ViewCamerasOf(scene.rig());
   const auto session = synth::GenerateSession({"a", "i", "u", "apa"}, 8, 11);
   GeometryErrors e;
@@ -120,11 +125,12 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
       ++e.n_jaw;
     }
   }
-  std::printf("%s: %d frames (%d without head frame, %d with jaw), %d marker points: world RMS %.4f mm, "
-              "head frame RMS %.4f mm; head fit RMS max %.4f mm; JawHei RMS %.4f mm, JawAdv RMS "
-              "%.4f mm\n",
-              what, e.n_frames, e.frames_without_head, e.n_jaw, e.n_points, e.RmsWorld(), e.RmsHead(),
-              e.max_head_fit, e.RmsHei(), e.RmsAdv());
+  std::printf(
+      "%s: %d frames (%d without head frame, %d with jaw), %d marker points: world RMS %.4f mm, "
+      "head frame RMS %.4f mm; head fit RMS max %.4f mm; JawHei RMS %.4f mm, JawAdv RMS "
+      "%.4f mm\n",
+      what, e.n_frames, e.frames_without_head, e.n_jaw, e.n_points, e.RmsWorld(), e.RmsHead(),
+      e.max_head_fit, e.RmsHei(), e.RmsAdv());
   return e;
 }
 
@@ -137,11 +143,12 @@ TEST(FrameGeometry, FromProjectionsWithImageNoiseMatchesTheTruth) {
   for (const double sigma_px : {0.05, 0.025}) {
     std::normal_distribution<double> noise(0.0, sigma_px / std::sqrt(2.0));
     const std::string what = "projections + " + std::to_string(sigma_px) + " px RMS";
-    const GeometryErrors e = RunGeometry(
-        what.c_str(), false, [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
-                   const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
-          return p.image_px[v] + Eigen::Vector2d(noise(rng), noise(rng));
-        });
+    const GeometryErrors e =
+        RunGeometry(what.c_str(), false,
+                    [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+                        const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
+                      return p.image_px[v] + Eigen::Vector2d(noise(rng), noise(rng));
+                    });
     EXPECT_EQ(e.frames_without_head, 0);
     EXPECT_EQ(e.n_jaw, e.n_frames);
     EXPECT_GT(e.n_points, e.n_frames * 30);
@@ -157,8 +164,9 @@ TEST(FrameGeometry, FromProjectionsWithImageNoiseMatchesTheTruth) {
 // Exact projections: the geometry itself adds nothing.
 TEST(FrameGeometry, FromExactProjectionsIsExact) {
   const GeometryErrors e = RunGeometry(
-      "exact projections", false, [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
-                 const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> { return p.image_px[v]; });
+      "exact projections", false,
+      [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+          const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> { return p.image_px[v]; });
   EXPECT_LE(e.RmsWorld(), 1e-6);
   EXPECT_LE(e.RmsHead(), 1e-6);
   EXPECT_LE(e.RmsHei(), 1e-6);
@@ -171,8 +179,9 @@ TEST(FrameGeometry, FromMeasuredBeadsOnRenderedFrames) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> offset(-1.5, 1.5);
   const GeometryErrors e = RunGeometry(
-      "measured beads", true, [&](const synth::SceneRenderer& scene, const cv::Mat& bgr, const synth::PointTruth& p,
-                const MarkerSpec& m, int v) -> std::optional<Eigen::Vector2d> {
+      "measured beads", true,
+      [&](const synth::SceneRenderer& scene, const cv::Mat& bgr, const synth::PointTruth& p,
+          const MarkerSpec& m, int v) -> std::optional<Eigen::Vector2d> {
         const auto view = static_cast<calib::View>(v);
         BeadPrior prior;
         prior.predicted_px = p.image_px[v] + Eigen::Vector2d(offset(rng), offset(rng));
@@ -186,6 +195,13 @@ TEST(FrameGeometry, FromMeasuredBeadsOnRenderedFrames) {
       });
   EXPECT_GT(e.n_points, e.n_frames * 15);
   EXPECT_LE(e.RmsWorld(), 0.15);
+  // The references are measured in both views (the layout keeps them off the face's outline):
+  // a head frame in most frames. The jaw measures are not yet within the issue's 0.1 mm (the
+  // profile view's bead error, docs/tracking.md); these bounds guard what holds today.
+  EXPECT_LE(e.frames_without_head, e.n_frames / 4);
+  EXPECT_GE(e.n_jaw, e.n_frames / 3);
+  EXPECT_LE(e.RmsHei(), 0.3);
+  EXPECT_LE(e.RmsAdv(), 0.6);
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 // hidden and lost markers flagged, a frame without a face flagged and tracking resumed.
 #include "tracking/tracker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -26,7 +27,8 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   options.occlusions.push_back({"skin20", 55, 0, true, std::nullopt});
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, options);
-  const TrackingLayout layout = TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
   Tracker tracker(calib::ViewCamerasOf(scene.rig()),
                   {testing::RegionRect(scene.rig(), calib::View::kFront),
                    testing::RegionRect(scene.rig(), calib::View::kProfile)},
@@ -47,15 +49,21 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
     }
     tracker.SetInitialImages(clicks);
   }
-  constexpr int kBlank = 47;  // a frame with no face
+  // Frames with no face (every bead lost): three in a row.
+  constexpr int kBlank = 47, kBlankLast = 49;
+  auto blank = [&](size_t f) {
+    return static_cast<int>(f) >= kBlank && static_cast<int>(f) <= kBlankLast;
+  };
   const size_t n = layout.markers.size();
   // The markers this detector measures when nothing hides them: those found in frame 0.
   std::vector<std::array<bool, 2>> measurable(n, {false, false});
-  int hidden = 0, flagged = 0, hit = 0, swaps = 0, found_after_blank = 0, found_frame0 = 0;
+  std::map<std::string, int> why_hidden, why_visible;
+  int hidden = 0, flagged = 0, hit = 0, swaps = 0, found_after_blank = 0, found_frame0 = 0,
+      found_before_blank = 1 << 20;
   cv::Mat bgr;
   for (size_t f = 0; f < session.size(); ++f) {
     const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
-    if (f == kBlank) bgr.setTo(cv::Scalar(0, 0, 0));
+    if (blank(f)) bgr.setTo(cv::Scalar(0, 0, 0));
     const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
     std::map<std::string, const synth::PointTruth*> by_name;
     for (const auto& p : truth.points) by_name[p.name] = &p;
@@ -63,8 +71,9 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
     for (size_t i = 0; i < n; ++i) {
       const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
       for (int v = 0; v < 2; ++v) {
-        const bool measured = !out.flags[i].MissingIn(v) || (out.beads[i][static_cast<size_t>(v)].found() &&
-                                                             !out.flags[i].ambiguous[static_cast<size_t>(v)]);
+        const bool measured =
+            !out.flags[i].MissingIn(v) || (out.beads[i][static_cast<size_t>(v)].found() &&
+                                           !out.flags[i].ambiguous[static_cast<size_t>(v)]);
         if (f == 0) measurable[i][static_cast<size_t>(v)] = measured;
         if (measured) {
           ++found;
@@ -76,44 +85,65 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
                         (out.beads[i][static_cast<size_t>(v)].centre_px - p.image_px[v]).norm());
           }
         }
-        if (!measurable[i][static_cast<size_t>(v)] || static_cast<int>(f) == kBlank) continue;
+        if (!measurable[i][static_cast<size_t>(v)] || blank(f)) continue;
         const bool truly_hidden = !p.visible[v];
         hidden += truly_hidden;
         flagged += !measured;
         hit += truly_hidden && !measured;
+        if (!measured) {
+          const MarkerFlags& fl = out.flags[i];
+          const std::string why = fl.ambiguous[static_cast<size_t>(v)] ? "ambiguous"
+                                  : fl.inconsistent
+                                      ? "inconsistent"
+                                      : BeadStatusName(fl.detection[static_cast<size_t>(v)]);
+          ++(truly_hidden ? why_hidden : why_visible)[why];
+        }
       }
     }
     if (f == 0) found_frame0 = found;
-    if (static_cast<int>(f) == kBlank) {
+    if (blank(f)) {
       EXPECT_FALSE(out.quality.head_valid);
       EXPECT_EQ(found, 0) << "a blank frame has no bead";
       EXPECT_EQ(out.quality.missing, static_cast<int>(n));
     }
-    if (static_cast<int>(f) == kBlank + 2) found_after_blank = found;
+    // The count varies by a few from frame to frame (intermittent rejections in the profile
+    // view): the first frame after the blank ones is compared with the least of the five
+    // frames before them.
+    if (static_cast<int>(f) >= kBlank - 5 && static_cast<int>(f) < kBlank)
+      found_before_blank = std::min(found_before_blank, found);
+    if (static_cast<int>(f) == kBlankLast + 1) found_after_blank = found;
   }
+  for (const auto& [why, count] : why_hidden)
+    std::printf("hidden, flagged %s: %d\n", why.c_str(), count);
+  for (const auto& [why, count] : why_visible)
+    std::printf("visible, flagged %s: %d\n", why.c_str(), count);
   const double recall = hidden > 0 ? static_cast<double>(hit) / hidden : 0;
   const double precision = flagged > 0 ? static_cast<double>(hit) / flagged : 0;
-  std::printf("tracker: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d, "
-              "correct %d: precision %.3f recall %.3f; swaps %d; measured 2 frames after the blank "
-              "frame: %d\n",
-              found_frame0, n, hidden, flagged, hit, precision, recall, swaps, found_after_blank);
+  std::printf(
+      "tracker: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d, "
+      "correct %d: precision %.3f recall %.3f; swaps %d; measured in the 5 frames before the "
+      "blank frames: at least %d, in the frame after them: %d\n",
+      found_frame0, n, hidden, flagged, hit, precision, recall, swaps, found_before_blank,
+      found_after_blank);
   EXPECT_GT(hidden, 50);
   EXPECT_GE(recall, 0.99);
-  // Not yet the criteria (no swap, precision >= 0.99): the detector rejects beads on
-  // low-chroma skin intermittently (false "hidden" flags), and a marker missed in one view
-  // can drift onto a neighbour there while the head frame is unavailable (docs/tracking.md).
-  // These bounds guard what holds today: swaps stay rare.
-  EXPECT_LE(swaps, 20);
-  // Tracking resumes after the blank frame (skin20 is lost by then).
-  EXPECT_GE(found_after_blank, found_frame0 - 4);
+  // Not yet the criteria (no swap, precision >= 0.99): the detector rejects visible
+  // beads in the profile view intermittently (bad fit: false "hidden" flags), and one marker
+  // there still takes a neighbour for a few frames (docs/tracking.md). This bound guards
+  // what holds today.
+  EXPECT_LE(swaps, 5);
+  // Tracking resumes after the blank frames (skin20 is lost by then).
+  EXPECT_GE(found_after_blank, found_before_blank);
 }
 
 TEST(Tracker, RejectsAFrameOfTheWrongSize) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
-  const TrackingLayout layout = TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
   const calib::MirrorRig rig = synth::DefaultRig();
   Tracker tracker(calib::ViewCamerasOf(rig),
-                  {testing::RegionRect(rig, calib::View::kFront), testing::RegionRect(rig, calib::View::kProfile)},
+                  {testing::RegionRect(rig, calib::View::kFront),
+                   testing::RegionRect(rig, calib::View::kProfile)},
                   layout, synth::DefaultWorldFromHead());
   const cv::Mat small(100, 100, CV_8UC3, cv::Scalar(0, 0, 0));
   try {
