@@ -135,9 +135,8 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
 }
 
 // The geometry alone: the true projections with image noise. With 0.05 px RMS (the detector's
-// target) the 3D points are within 0.05 mm, but the head frame from the three references,
-// all on one side of the face, amplifies their error at the incisor: the jaw measures need
-// about 0.025 px to stay within 0.1 mm.
+// target) the 3D points are within 0.05 mm, and the jaw measures within 0.1 mm: the layout's
+// references and splint markers are spread wide enough (docs/geometry.md).
 TEST(FrameGeometry, FromProjectionsWithImageNoiseMatchesTheTruth) {
   std::mt19937 rng(5);
   for (const double sigma_px : {0.05, 0.025}) {
@@ -153,11 +152,9 @@ TEST(FrameGeometry, FromProjectionsWithImageNoiseMatchesTheTruth) {
     EXPECT_EQ(e.n_jaw, e.n_frames);
     EXPECT_GT(e.n_points, e.n_frames * 30);
     EXPECT_LE(e.RmsWorld(), sigma_px);  // mm per px of noise: about 0.7 here
-    if (sigma_px <= 0.025) {
-      EXPECT_LE(e.RmsHead(), 0.1);
-      EXPECT_LE(e.RmsHei(), 0.1);
-      EXPECT_LE(e.RmsAdv(), 0.1);
-    }
+    EXPECT_LE(e.RmsHead(), 0.1);
+    EXPECT_LE(e.RmsHei(), 0.1);
+    EXPECT_LE(e.RmsAdv(), 0.1);
   }
 }
 
