@@ -18,12 +18,12 @@ namespace artiface::capture {
 /// and the setting (never silently ignored); values the camera adjusts (a size rounded to its
 /// step) are reported by width()/height()/nominal_fps() after Open().
 struct CameraControls {
-  std::optional<int> width, height;        // image size (GigE: ROI size)
-  std::optional<int> offset_x, offset_y;   // ROI offset (GigE)
-  std::optional<double> fps;               // frame rate
-  std::optional<double> exposure_us;       // exposure time, microseconds (auto off)
-  std::optional<double> gain;              // gain in the camera's unit (dB for GigE)
-  std::optional<double> white_balance_k;   // colour temperature (V4L2, libcamera)
+  std::optional<int> width, height;       // image size (GigE: ROI size)
+  std::optional<int> offset_x, offset_y;  // ROI offset (GigE)
+  std::optional<double> fps;              // frame rate
+  std::optional<double> exposure_us;      // exposure time, microseconds (auto off)
+  std::optional<double> gain;             // gain in the camera's unit (dB for GigE)
+  std::optional<double> white_balance_k;  // colour temperature (V4L2, libcamera)
   /// The camera's own name of a pixel format: GigE "Mono8", "RGB8", "BayerRG8"...;
   /// V4L2 a fourcc "YUYV", "MJPG", "GREY", "RGGB", "RGB3"...; libcamera "YUYV", "BGR888"...
   std::optional<std::string> pixel_format;

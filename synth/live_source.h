@@ -8,6 +8,7 @@
 #include <memory>
 #include <vector>
 
+#include "capture/devices.h"
 #include "capture/frame_source.h"
 #include "synth/scene.h"
 
@@ -53,5 +54,14 @@ class SyntheticCameraSource : public capture::SeekableFrameSource {
   std::chrono::steady_clock::time_point start_time_;
   FrameTruth truth_;
 };
+
+}  // namespace artiface::synth
+
+namespace artiface::synth {
+
+/// Registers the spec "synthetic" (and "synthetic:WIDTHxHEIGHT") with capture/devices.h:
+/// the synthetic scene as a live camera paced at its frame rate (controls: width, height,
+/// fps), endless (the session repeats). Idempotent.
+void RegisterSyntheticSourceScheme();
 
 }  // namespace artiface::synth
