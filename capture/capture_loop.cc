@@ -176,16 +176,18 @@ void CaptureLoop::Run() {
       }
       last_seq = f.sequence;
       last_ts = f.timestamp_ns;
-      if (recorder_ && !recorder_->Write(f)) {
-        ++report_.dropped_by_station;
-        Event("station_drop", f.sequence, "the recorder's queue was full");
-      }
       {
+        // The preview first (it shares the pixels), then the recorder's copy.
         std::lock_guard lock(preview_mutex_);
-        preview_ = std::move(f);
+        preview_ = f;
         has_preview_ = true;
         preview_count_ = report_.frames_read;
         preview_ns_ = RealtimeNs();
+        if (options_.measure_latency) report_.latency_ns.push_back(preview_ns_ - f.timestamp_ns);
+      }
+      if (recorder_ && !recorder_->Write(f)) {
+        ++report_.dropped_by_station;
+        Event("station_drop", f.sequence, "the recorder's queue was full");
       }
     }
   } catch (const std::exception& e) {

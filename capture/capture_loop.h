@@ -46,6 +46,10 @@ struct CaptureLoopOptions {
   /// A timestamp step above this many nominal periods with consecutive sequence numbers is
   /// noted as a timestamp_gap (a camera that drops without counting).
   double timestamp_gap_periods = 1.5;
+  /// Keep, for every frame, the time from its capture timestamp to its publication in the
+  /// preview slot (valid for sources stamping on CLOCK_REALTIME, as GigE Vision cameras
+  /// synchronised to the host and the fake camera do).
+  bool measure_latency = false;
 };
 
 struct CaptureReport {
@@ -59,6 +63,8 @@ struct CaptureReport {
   std::string disconnect_reason;
   std::string error;  // a source or recorder failure that ended the take
   double seconds = 0;
+  /// With measure_latency: publication time minus capture timestamp, ns, one per frame.
+  std::vector<int64_t> latency_ns;
 };
 
 class CaptureLoop {

@@ -141,23 +141,26 @@ void LibcameraSource::Open() {
   if (impl_->camera) return;
   ClearDisconnected();
   impl_->manager = Manager();
-  auto cams = impl_->manager->cameras();
-  if (id_.empty() || id_ == "0") {
-    if (cams.empty()) {
-      impl_->manager.reset();
-      throw CaptureError(Describe() + ": libcamera lists no camera");
-    }
-    impl_->camera = cams.front();
-    id_ = impl_->camera->id();
-  } else {
-    impl_->camera = impl_->manager->get(id_);
-  }
-  if (!impl_->camera) {
+  {
+    // The list holds camera references: it must be gone before the manager may stop.
     std::string list;
-    for (const auto& c : cams) list += " '" + c->id() + "'";
-    impl_->manager.reset();
-    throw CaptureError(Describe() + ": no such camera (libcamera lists" +
-                       (list.empty() ? std::string(" none") : list) + ")");
+    {
+      const auto cams = impl_->manager->cameras();
+      if (id_.empty() || id_ == "0") {
+        if (!cams.empty()) {
+          impl_->camera = cams.front();
+          id_ = impl_->camera->id();
+        }
+      } else {
+        impl_->camera = impl_->manager->get(id_);
+      }
+      for (const auto& c : cams) list += " '" + c->id() + "'";
+    }
+    if (!impl_->camera) {
+      impl_->manager.reset();
+      throw CaptureError(Describe() + ": no such camera (libcamera lists" +
+                         (list.empty() ? std::string(" none") : list) + ")");
+    }
   }
   try {
     if (impl_->camera->acquire() != 0)

@@ -12,6 +12,8 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <opencv2/core.hpp>
+
 namespace artiface::capture {
 
 namespace {
@@ -253,6 +255,11 @@ void V4l2Source::Open() {
     height_ = static_cast<int>(fmt.fmt.pix.height);
     stride_ = fmt.fmt.pix.bytesperline;
     image_size_ = fmt.fmt.pix.sizeimage;
+    // Y'CbCr and grey formats default to limited range (V4L2_MAP_QUANTIZATION_DEFAULT);
+    // OpenCV's Y'CbCr conversions expect exactly that, grey frames are stretched here.
+    expand_limited_grey_ = StationFormatOf(layout_) == PixelFormat::kGray8 &&
+                           fmt.fmt.pix.quantization != V4L2_QUANTIZATION_FULL_RANGE &&
+                           fmt.fmt.pix.colorspace != V4L2_COLORSPACE_JPEG;
 
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -394,13 +401,24 @@ bool V4l2Source::Read(Frame& frame) {
     const auto* data = static_cast<const uint8_t*>(buffers_[b.index].data);
     const size_t used = b.bytesused ? b.bytesused : buffers_[b.index].length;
     last_raw_.assign(data, data + used);
+    // Read the timestamp before QBUF: queueing rewrites `b`.
+    const int64_t ts_ns = static_cast<int64_t>(b.timestamp.tv_sec) * 1000000000LL +
+                          static_cast<int64_t>(b.timestamp.tv_usec) * 1000LL;
     if (Xioctl(fd_, VIDIOC_QBUF, &b) != 0) throw CaptureError(Describe() + ": QBUF: " + Errno());
     frame.image = ConvertToStation(last_raw_.data(), last_raw_.size(), width_, height_,
                                    layout_ == RawLayout::kMjpeg ? 0 : stride_, layout_,
                                    Describe() + ", frame " + std::to_string(seq));
+    if (expand_limited_grey_) {
+      static const cv::Mat lut = [] {
+        cv::Mat l(1, 256, CV_8UC1);
+        for (int i = 0; i < 256; ++i)
+          l.at<uint8_t>(i) = cv::saturate_cast<uint8_t>((i - 16) * 255.0 / 219.0);
+        return l;
+      }();
+      cv::LUT(frame.image, lut, frame.image);
+    }
     frame.sequence = seq;
-    frame.timestamp_ns = static_cast<int64_t>(b.timestamp.tv_sec) * 1000000000LL +
-                         static_cast<int64_t>(b.timestamp.tv_usec) * 1000LL;
+    frame.timestamp_ns = ts_ns;
     frame.format = StationFormatOf(layout_);
     stats_.camera_sequence_gaps += gap;
     ++stats_.frames_delivered;

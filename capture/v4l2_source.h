@@ -66,6 +66,7 @@ class V4l2Source : public LiveCamera {
   RawLayout layout_ = RawLayout::kYuyv;
   int width_ = 0, height_ = 0;
   size_t stride_ = 0, image_size_ = 0;
+  bool expand_limited_grey_ = false;  // GREY/Y16 in limited range (16-235): stretch to 0-255
   double fps_ = 0;
   struct Buffer {
     void* data = nullptr;

@@ -15,6 +15,9 @@ PACKAGES=(
   libavcodec-dev libavformat-dev libavutil-dev libswscale-dev ffmpeg
   # cameras
   linux-libc-dev libv4l-dev libcamera-dev libaravis-dev libusb-1.0-0-dev aravis-tools-cli
+  aravis-tools libcamera-ipa libcamera-tools v4l-utils
+  # capture tests in a VM (tests/capture/vm): QEMU, Debian's kernel headers and source (vimc)
+  qemu-system-x86 linux-headers-amd64 linux-source-6.1 kmod cpio busybox-static xz-utils
   # GUI
   qt6-base-dev qt6-base-dev-tools qt6-charts-dev qt6-svg-dev libgl-dev xvfb xauth
   # tests and benchmarks

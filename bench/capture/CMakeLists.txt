@@ -1,3 +1,8 @@
 artiface_add_bench(NAME capture SRCS capture_bench.cc LINK Artiface::capture Artiface::synth ${OpenCV_LIBS})
 set_target_properties(bench_capture PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 target_compile_definitions(bench_capture PRIVATE ARTIFACE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+if(ARTIFACE_WITH_ARAVIS)
+  artiface_add_bench(NAME capture_gige SRCS gige_live_bench.cc LINK Artiface::capture Artiface::synth)
+  set_target_properties(bench_capture_gige PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
+  target_compile_definitions(bench_capture_gige PRIVATE ARTIFACE_BINARY_DIR="${PROJECT_BINARY_DIR}")
+endif()

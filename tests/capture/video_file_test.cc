@@ -1,5 +1,3 @@
-#include "capture/video_file_source.h"
-
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -7,6 +5,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "capture/image_sequence_source.h"
+#include "capture/video_file_source.h"
 #include "tests/capture/test_frames.h"
 
 namespace artiface::capture {

@@ -44,7 +44,9 @@ TEST(Vimc, TakeRecordedThroughLibcamera) {
   std::printf("vimc: %s negotiated %dx%d %s (adjusted: %s)\n", cams.front().spec.c_str(),
               lc->width(), lc->height(), lc->camera_pixel_format().c_str(),
               lc->configuration_adjusted() ? "yes" : "no");
-  if (lc->width() != 640 || lc->height() != 480) EXPECT_TRUE(lc->configuration_adjusted());
+  if (lc->width() != 640 || lc->height() != 480) {
+    EXPECT_TRUE(lc->configuration_adjusted());
+  }
 
   const auto take = OutDir("vimc") / "take.afv";
   CaptureLoopOptions lo;
@@ -75,7 +77,9 @@ TEST(Vimc, TakeRecordedThroughLibcamera) {
   int compared = 0;
   for (int64_t i = 0; i < rec.FrameCount(); ++i) {
     const Frame f = rec.ReadAt(i);
-    if (i > 0) EXPECT_GT(f.sequence, rec.SequenceAt(i - 1));
+    if (i > 0) {
+      EXPECT_GT(f.sequence, rec.SequenceAt(i - 1));
+    }
     cv::Scalar mean, sd;
     cv::meanStdDev(f.image, mean, sd);
     EXPECT_GT(sd[0] + sd[1] + sd[2], 10.0) << "frame " << i << " is blank";

@@ -99,8 +99,15 @@ TEST(Vivid, EveryOfferedFormatConvertsToTheColourBars) {
       for (int x = b * bar; x < (b + 1) * bar; ++x) off += ref.at<cv::Vec3b>(y, x) != c;
     EXPECT_EQ(off, 0) << "bar " << b << " of the RGB24 reference is not uniform";
   }
-  cv::Mat ref_grey;
-  cv::cvtColor(ref, ref_grey, cv::COLOR_BGR2GRAY);
+  // vivid's luma formats carry BT.709 luma of the bars (v4l2-tpg: 0.2126 R + 0.7152 G +
+  // 0.0722 B), in limited range, which the backend stretches back to 0-255.
+  cv::Mat ref_grey(ref.size(), CV_8UC1);
+  for (int y = 0; y < kH; ++y)
+    for (int x = 0; x < kW; ++x) {
+      const cv::Vec3b p = ref.at<cv::Vec3b>(y, x);
+      ref_grey.at<uint8_t>(y, x) =
+          cv::saturate_cast<uint8_t>(0.2126 * p[2] + 0.7152 * p[1] + 0.0722 * p[0]);
+    }
 
   int tested = 0;
   std::string skipped;
@@ -131,6 +138,13 @@ TEST(Vivid, EveryOfferedFormatConvertsToTheColourBars) {
         worst = std::max(worst, d);
         bad += d > rule.tolerance;
       }
+    }
+    if (img.channels() == 1) {
+      std::printf("vivid %s bars (got/expected):", name.c_str());
+      for (int b = 0; b < 8; ++b)
+        std::printf(" %d/%d", img.at<uint8_t>(kH / 2, b * bar + bar / 2),
+                    ref_grey.at<uint8_t>(kH / 2, b * bar + bar / 2));
+      std::printf("\n");
     }
     std::printf("vivid %s (%s): %lld pixels compared, max difference %d (tolerance %d: %s)\n",
                 name.c_str(), RawLayoutName(layout), static_cast<long long>(compared), worst,

@@ -6,6 +6,7 @@
 # results come back through a second, writable 9p share.
 #
 # Usage: run-capture-vm.sh BUILD_DIR        (ctest: capture/vm)
+# PREPARE_ONLY=1: download, extract and build vimc.ko, then stop.
 # Exit: 0 all guest tests passed, 1 a test failed, 77 this environment cannot run the VM
 # (the message says why). Work files are cached in BUILD_DIR/capture-vm (about 400 MB).
 set -eu
@@ -27,9 +28,6 @@ KVER=$(dpkg-query -W -f='${Depends}' linux-headers-amd64 2>/dev/null |
 [ -d /usr/src/linux-headers-$KVER ] || skip "/usr/src/linux-headers-$KVER is missing"
 SRC_TAR=$(ls /usr/src/linux-source-6.1.tar.xz 2>/dev/null || true)
 [ -n "$SRC_TAR" ] || skip "linux-source-6.1 is not installed (vimc is built from it)"
-for t in tests/capture/test_capture_vivid tests/capture/test_capture_vimc cli/artiface; do
-  [ -x "$BUILD/$t" ] || skip "$BUILD/$t is not built"
-done
 mkdir -p $W/deb $OUT
 
 # 1. Debian's kernel image (the package is downloaded, never installed), cached.
@@ -62,6 +60,11 @@ fi
 mkdir -p $W/kroot/lib/modules/$KVER/updates
 cp $W/vimc/vimc.ko $W/kroot/lib/modules/$KVER/updates/
 depmod -b $W/kroot $KVER
+
+for t in tests/capture/test_capture_vivid tests/capture/test_capture_vimc cli/artiface; do
+  [ -x "$BUILD/$t" ] || skip "$BUILD/$t is not built"
+done
+[ "${PREPARE_ONLY:-0}" = 1 ] && { say "prepared (PREPARE_ONLY=1)"; exit 0; }
 
 # 3. initramfs: busybox, the virtio and 9p modules, and an init that mounts the host's / and
 # runs the guest script in it.
