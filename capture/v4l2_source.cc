@@ -255,11 +255,11 @@ void V4l2Source::Open() {
     height_ = static_cast<int>(fmt.fmt.pix.height);
     stride_ = fmt.fmt.pix.bytesperline;
     image_size_ = fmt.fmt.pix.sizeimage;
-    // Y'CbCr and grey formats default to limited range (V4L2_MAP_QUANTIZATION_DEFAULT);
-    // OpenCV's Y'CbCr conversions expect exactly that, grey frames are stretched here.
+    // Grey frames are taken as full range unless the driver says limited (V4L2's default
+    // for luma formats is limited in theory, but vivid and UVC grey cameras send full range:
+    // measured in the VM test). OpenCV's Y'CbCr conversions assume limited range BT.601.
     expand_limited_grey_ = StationFormatOf(layout_) == PixelFormat::kGray8 &&
-                           fmt.fmt.pix.quantization != V4L2_QUANTIZATION_FULL_RANGE &&
-                           fmt.fmt.pix.colorspace != V4L2_COLORSPACE_JPEG;
+                           fmt.fmt.pix.quantization == V4L2_QUANTIZATION_LIM_RANGE;
 
     v4l2_streamparm parm{};
     parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;

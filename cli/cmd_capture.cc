@@ -128,8 +128,14 @@ void LiveRecord(const LiveRecordArgs& a) {
 void RegisterCaptureCommands(CLI::App& app) {
   synth::RegisterSyntheticSourceScheme();
   CLI::App* dev = app.add_subcommand("devices", "List the cameras of every capture backend");
-  dev->callback([] {
+  auto specs_only = std::make_shared<bool>(false);
+  dev->add_flag("--specs", *specs_only, "Print only the specs, one per line (for scripts)");
+  dev->callback([specs_only] {
     const capture::DeviceListing l = capture::ListDevices();
+    if (*specs_only) {
+      for (const auto& d : l.devices) std::printf("%s\n", d.spec.c_str());
+      return;
+    }
     for (const auto& d : l.devices) {
       std::printf("%-28s %s\n    %s\n", d.spec.c_str(), d.name.c_str(), d.details.c_str());
     }

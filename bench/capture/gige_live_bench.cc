@@ -7,7 +7,8 @@
 //  - mismatched_frames: recorded frames not byte-identical to what the camera served
 //    (every frame is read back and compared).
 // The take lasts ARTIFACE_GIGE_SECONDS (default 5; 60 for the must-show run), codec
-// ARTIFACE_GIGE_CODEC (huffyuv, raw, ffv1; default huffyuv).
+// ARTIFACE_GIGE_CODEC (huffyuv, raw, ffv1; default huffyuv), pixel format
+// ARTIFACE_GIGE_FORMAT (RGB8 or Mono8; default RGB8).
 #include <algorithm>
 #include <cstdlib>
 #include <thread>
@@ -38,10 +39,14 @@ void BM_GigeTake(benchmark::State& state) {
   const double seconds = EnvDouble("ARTIFACE_GIGE_SECONDS", 5);
   const char* codec_env = std::getenv("ARTIFACE_GIGE_CODEC");
   const Codec codec = ParseCodec(codec_env ? codec_env : "huffyuv", "ARTIFACE_GIGE_CODEC");
+  const char* format_env = std::getenv("ARTIFACE_GIGE_FORMAT");
+  const std::string format = format_env && *format_env ? format_env : "RGB8";
+  const ArvPixelFormat arv_format =
+      format == "Mono8" ? ARV_PIXEL_FORMAT_MONO_8 : ARV_PIXEL_FORMAT_RGB_8_PACKED;
   testing::SceneGigeCamera camera(testing::SceneFrames(1280, 720, 8));
   for (auto _ : state) {
     CameraControls c;
-    c.pixel_format = "RGB8";
+    c.pixel_format = format;
     c.width = 1280;
     c.height = 720;
     c.fps = fps;
@@ -77,9 +82,8 @@ void BM_GigeTake(benchmark::State& state) {
     int64_t mismatched = 0;
     for (int64_t i = 0; i < rec.FrameCount(); ++i) {
       const Frame f = rec.ReadAt(i);
-      mismatched +=
-          testing::PixelsDiffering(f.image, camera.Served(testing::CounterOf(f.image), 0, 0, 1280,
-                                                          720, ARV_PIXEL_FORMAT_RGB_8_PACKED)) != 0;
+      mismatched += testing::PixelsDiffering(f.image, camera.Served(testing::CounterOf(f.image), 0,
+                                                                    0, 1280, 720, arv_format)) != 0;
     }
     std::sort(r.latency_ns.begin(), r.latency_ns.end());
     auto pct = [&](double p) {

@@ -98,12 +98,32 @@ class SceneGigeCamera {
   const std::string& serial() const { return serial_; }
   int64_t frames_served() const { return served_.load(); }
 
+  /// Writes the frame straight into the camera's buffer (no allocation: the callback runs
+  /// once per frame at up to hundreds of frames per second).
+  void ServeInto(uint8_t* p, uint32_t counter, int x0, int y0, int w, int h,
+                 ArvPixelFormat fmt) const {
+    const int bpp = fmt == ARV_PIXEL_FORMAT_RGB_8_PACKED ? 3 : 1;
+    const cv::Mat& src = bpp == 3 ? rgb_[counter % rgb_.size()] : grey_[counter % grey_.size()];
+    const size_t bytes = static_cast<size_t>(w) * static_cast<size_t>(h) * bpp;
+    if (x0 == 0 && y0 == 0 && w == src.cols && h == src.rows && src.isContinuous()) {
+      std::memcpy(p, src.data, bytes);
+    } else {
+      const std::vector<uint8_t> v = Served(counter, x0, y0, w, h, fmt);
+      std::memcpy(p, v.data(), bytes);
+    }
+    std::memcpy(p, &counter, 4);
+  }
   /// The bytes the camera served as frame `counter` for the region and pixel format.
   std::vector<uint8_t> Served(uint32_t counter, int x0, int y0, int w, int h,
                               ArvPixelFormat fmt) const {
     const int bpp = fmt == ARV_PIXEL_FORMAT_RGB_8_PACKED ? 3 : 1;
     std::vector<uint8_t> out(static_cast<size_t>(w) * static_cast<size_t>(h) * bpp);
     const cv::Mat& src = bpp == 3 ? rgb_[counter % rgb_.size()] : grey_[counter % grey_.size()];
+    if (x0 == 0 && y0 == 0 && w == src.cols && h == src.rows && src.isContinuous()) {
+      std::memcpy(out.data(), src.data, out.size());  // the whole sensor: one copy
+      std::memcpy(out.data(), &counter, 4);
+      return out;
+    }
     for (int y = 0; y < h; ++y) {
       const uint8_t* row = src.ptr((y0 + y) % src.rows);
       uint8_t* d = out.data() + static_cast<size_t>(y) * w * bpp;
@@ -134,8 +154,7 @@ class SceneGigeCamera {
     if (fmt != ARV_PIXEL_FORMAT_RGB_8_PACKED && fmt != ARV_PIXEL_FORMAT_MONO_8) return;
     // The buffer was allocated for the payload (w x h x bytes per pixel); the size reported
     // at this point is 0.
-    const std::vector<uint8_t> bytes = self->Served(counter, x0, y0, w, h, fmt);
-    std::memcpy(p, bytes.data(), bytes.size());
+    self->ServeInto(p, counter, x0, y0, w, h, fmt);
   }
 
   std::vector<cv::Mat> scene_, rgb_, grey_;

@@ -52,6 +52,10 @@ TEST(Vimc, TakeRecordedThroughLibcamera) {
   CaptureLoopOptions lo;
   lo.max_frames = 40;
   lo.recorder.recorder.codec = Codec::kHuffyuv;
+  // The queue holds the whole take: in the emulated VM the encoder runs far below the
+  // camera rate, and this test is about libcamera, not about the encoder's speed (that is
+  // bench_capture's). Zero station drops is then a property of the loop, not of the machine.
+  lo.recorder.queue_frames = 64;
   CaptureLoop loop(*src, take, lo);
   loop.Start();
   std::map<int64_t, cv::Mat> seen;  // frames the preview saw, by sequence number

@@ -100,7 +100,7 @@ TEST(Vivid, EveryOfferedFormatConvertsToTheColourBars) {
     EXPECT_EQ(off, 0) << "bar " << b << " of the RGB24 reference is not uniform";
   }
   // vivid's luma formats carry BT.709 luma of the bars (v4l2-tpg: 0.2126 R + 0.7152 G +
-  // 0.0722 B), in limited range, which the backend stretches back to 0-255.
+  // 0.0722 B), full range.
   cv::Mat ref_grey(ref.size(), CV_8UC1);
   for (int y = 0; y < kH; ++y)
     for (int x = 0; x < kW; ++x) {

@@ -25,8 +25,8 @@ export ARTIFACE_VIVID_DEVICE=$VIVID ARTIFACE_TEST_OUT=$OUT LIBCAMERA_LOG_LEVELS=
 step vivid $BUILD/tests/capture/test_capture_vivid
 step vimc $BUILD/tests/capture/test_capture_vimc
 step devices $BUILD/cli/artiface devices
-CAM=$($BUILD/cli/artiface devices | sed -n 's/^libcamera:\([^ ]*\).*/\1/p' | head -1)
+CAM=$($BUILD/cli/artiface devices --specs | grep '^libcamera:' | head -1)
 t "libcamera camera: ${CAM:-none}"
-step record-vimc $BUILD/cli/artiface record --source libcamera:$CAM --width 640 --height 480 --frames 30 --codec raw --out $OUT/vimc-take.afv
+step record-vimc $BUILD/cli/artiface record --source "$CAM" --width 640 --height 480 --frames 30 --codec raw --out $OUT/vimc-take.afv
 step info-vimc $BUILD/cli/artiface capture info $OUT/vimc-take.afv
 echo $rc > $OUT/result
