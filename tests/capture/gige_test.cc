@@ -148,8 +148,10 @@ TEST_F(Gige, FramesWithMissingPacketsAreCountedAndNeverDelivered) {
   src.Open();
   src.Start();
   Frame f;
+  int64_t incomplete_before_first = 0;
   for (int i = 0; i < 15; ++i) {
     ASSERT_TRUE(src.Read(f));
+    if (i == 0) incomplete_before_first = src.stats().frames_incomplete;
     EXPECT_EQ(PixelsDiffering(f.image, camera_->Served(CounterOf(f.image), 0, 0, 640, 480,
                                                        ARV_PIXEL_FORMAT_MONO_8)),
               0)
@@ -159,8 +161,8 @@ TEST_F(Gige, FramesWithMissingPacketsAreCountedAndNeverDelivered) {
   const LiveStats s = src.stats();
   EXPECT_GT(s.frames_incomplete, 0);
   EXPECT_EQ(s.frames_delivered, 15);
-  // Every discarded frame leaves a gap in the sequence numbers.
-  EXPECT_GE(s.camera_sequence_gaps, s.frames_incomplete - 1);
+  // Every frame discarded after the first delivered one leaves a gap in the sequence numbers.
+  EXPECT_GE(s.camera_sequence_gaps, s.frames_incomplete - incomplete_before_first);
 }
 
 TEST_F(Gige, RecordsWhilePreviewingAt1280x720Losslessly) {
