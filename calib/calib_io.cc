@@ -106,7 +106,11 @@ void SaveCalibration(const std::filesystem::path& path, const CalibrationResult&
 }
 
 CalibrationFile LoadCalibration(const std::filesystem::path& path) {
-  const json j = internal::ReadJsonFile(path);
+  return ParseCalibration(ReadFile(path), path);
+}
+
+CalibrationFile ParseCalibration(const std::string& text, const std::filesystem::path& path) {
+  const json j = internal::ParseJson(text, path);
   const internal::Fields f(path);
   if (!j.is_object() || f.String(j, "format", "format") != "artiface-calibration") {
     f.Fail("format", "expected \"artiface-calibration\"");

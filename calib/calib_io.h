@@ -25,5 +25,7 @@ std::string CalibrationToJson(const CalibrationResult& result);
 void SaveCalibration(const std::filesystem::path& path, const CalibrationResult& result);
 /// Reads the used model of a calibration file. Throws InputError naming file and field.
 CalibrationFile LoadCalibration(const std::filesystem::path& path);
+/// Parses a calibration file's text (as a session keeps it); `source` names it in errors.
+CalibrationFile ParseCalibration(const std::string& text, const std::filesystem::path& source);
 
 }  // namespace artiface::calib

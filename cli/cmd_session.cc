@@ -6,11 +6,14 @@
 
 #include <nlohmann/json.hpp>
 
+#include "calib/rig_io.h"
 #include "capture/recording.h"
 #include "cli/commands.h"
 #include "formats/csv.h"
 #include "formats/table_io.h"
 #include "pipeline/assemble.h"
+#include "pipeline/export.h"
+#include "pipeline/process.h"
 #include "session/store.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -29,6 +32,42 @@ std::unique_ptr<session::SessionStore> OpenExisting(const std::string& db) {
   } catch (const session::SqliteError& e) {
     throw InputError(e.what());
   }
+}
+
+// Reads a labelling CSV: marker,view,x,y (view: front, profile, 0 or 1).
+std::vector<session::MarkerLabel> ReadLabels(const std::string& path) {
+  const auto recs = formats::ParseCsv(ReadFile(path), path);
+  if (recs.empty() || recs[0].fields.size() < 4 || recs[0].fields[0] != "marker")
+    throw InputError(path + ":1: the header must be marker,view,x,y");
+  std::vector<session::MarkerLabel> out;
+  for (size_t r = 1; r < recs.size(); ++r) {
+    const auto& f = recs[r].fields;
+    const std::string where = path + ":" + std::to_string(recs[r].line);
+    if (f.size() < 4) throw InputError(where + ": expected marker,view,x,y");
+    session::MarkerLabel l;
+    l.marker = f[0];
+    if (f[1] == "front" || f[1] == "0") l.view = 0;
+    else if (f[1] == "profile" || f[1] == "1") l.view = 1;
+    else throw InputError(where + ": view must be front or profile, got '" + f[1] + "'");
+    try {
+      size_t used = 0;
+      l.x = std::stod(f[2], &used);
+      if (used != f[2].size()) throw std::invalid_argument("x");
+      l.y = std::stod(f[3], &used);
+      if (used != f[3].size()) throw std::invalid_argument("y");
+    } catch (const std::logic_error&) {
+      throw InputError(where + ": x and y must be numbers");
+    }
+    out.push_back(l);
+  }
+  return out;
+}
+
+void PrintProcessReport(const pipeline::ProcessReport& r) {
+  for (const auto& d : r.done) std::printf("%s\n", d.c_str());
+  for (const auto& d : r.skipped) std::printf("skipped %s\n", d.c_str());
+  for (const auto& m : r.missing) std::printf("missing: %s\n", m.c_str());
+  for (const auto& m : r.models) std::printf("model %s\n", m.c_str());
 }
 
 }  // namespace
@@ -76,11 +115,16 @@ void RegisterSessionCommands(CLI::App& app) {
     auto db = std::make_shared<std::string>();
     auto item = std::make_shared<std::string>();
     auto video = std::make_shared<std::string>();
+    auto labels = std::make_shared<std::string>();
     CLI::App* c = cmd->add_subcommand("add-take", "Add a recorded take (an .afv recording) of a corpus item");
     c->add_option("--db", *db, "Session database")->required();
     c->add_option("--item", *item, "Corpus item code, e.g. apa")->required();
     c->add_option("--video", *video, "The take's recording (.afv) with its frame log")->required()->check(CLI::ExistingFile);
-    c->callback([db, item, video] {
+    c->add_option("--labels", *labels,
+                  "Initial labelling: CSV marker,view,x,y of clicks on the first frame's markers (view front or profile)")
+        ->check(CLI::ExistingFile);
+    c->callback([db, item, video, labels] {
+      const std::vector<session::MarkerLabel> clicks = labels->empty() ? std::vector<session::MarkerLabel>{} : ReadLabels(*labels);
       auto s = OpenExisting(*db);
       const auto it = s->FindItem(*item);
       if (!it) throw InputError(*db + ": no corpus item '" + *item + "'");
@@ -109,6 +153,7 @@ void RegisterSessionCommands(CLI::App& app) {
       take.frame_count = static_cast<int>(frames.size());
       if (reader.truncated()) take.notes = reader.end_message();
       const auto id = s->AddTake(take, frames);
+      if (!clicks.empty()) s->SetTakeLabels(id, clicks);
       std::printf("take %lld: item %s attempt %d, %d frames%s%s\n", static_cast<long long>(id), item->c_str(), attempt,
                   take.frame_count, reader.truncated() ? "; " : "", reader.truncated() ? reader.end_message().c_str() : "");
     });
@@ -164,17 +209,128 @@ void RegisterSessionCommands(CLI::App& app) {
   }
   {
     auto db = std::make_shared<std::string>();
-    auto table = std::make_shared<std::string>();
-    CLI::App* c = cmd->add_subcommand("export", "Export the articulation table (the representative frame of each item) as CSV");
+    auto rig = std::make_shared<std::string>();
+    auto beads = std::make_shared<std::string>();
+    CLI::App* c = cmd->add_subcommand("set-station", "Store the station files: rig (view regions) and bead layout");
     c->add_option("--db", *db, "Session database")->required();
-    c->add_option("--table", *table, "CSV file to write (docs/formats.md)")->required();
-    c->callback([db, table] {
+    c->add_option("--rig", *rig, "Rig file (JSON, docs/calibration.md)")->check(CLI::ExistingFile);
+    c->add_option("--beads", *beads, "Bead-layout file (JSON, docs/geometry.md)")->check(CLI::ExistingFile);
+    c->callback([db, rig, beads] {
+      if (rig->empty() && beads->empty()) throw InputError("session set-station: give --rig, --beads or both");
+      const std::string rig_text = rig->empty() ? "" : ReadFile(*rig), beads_text = beads->empty() ? "" : ReadFile(*beads);
+      if (!rig->empty()) calib::ParseRig(rig_text, *rig);  // refuse a bad file before storing it
       auto s = OpenExisting(*db);
-      const pipeline::AssembledTable t = pipeline::AssembleTable(*s);
-      if (t.obs.num_observations() == 0) throw InputError(*db + ": no item has a usable representative frame");
-      WriteFileAtomically(*table, formats::FormatObservations(t.obs));
-      std::printf("wrote %d items to %s\n", t.obs.num_observations(), table->c_str());
-      for (const std::string& sk : t.skipped) std::fprintf(stderr, "skipped %s\n", sk.c_str());
+      session::Transaction t(s->db());
+      if (!rig->empty()) s->PutStationFile("rig", rig_text);
+      if (!beads->empty()) s->PutStationFile("bead_layout", beads_text);
+      t.Commit();
+      std::printf("stored%s%s in %s\n", rig->empty() ? "" : " rig", beads->empty() ? "" : " bead_layout", db->c_str());
+    });
+  }
+  {
+    auto db = std::make_shared<std::string>();
+    auto rig = std::make_shared<std::string>(), object = std::make_shared<std::string>(),
+         images = std::make_shared<std::string>(), video = std::make_shared<std::string>(),
+         seeds = std::make_shared<std::string>();
+    CLI::App* c = cmd->add_subcommand("add-calibration",
+                                      "Register the session's calibration sequence; `session process` calibrates from it");
+    c->add_option("--db", *db, "Session database")->required();
+    c->add_option("--rig", *rig, "Rig file of the calibration sequence")->required()->check(CLI::ExistingFile);
+    c->add_option("--object", *object, "Calibration object file")->required()->check(CLI::ExistingFile);
+    auto* im = c->add_option("--images", *images, "Folder of calibration images")->check(CLI::ExistingDirectory);
+    auto* vi = c->add_option("--video", *video, "Calibration video")->check(CLI::ExistingFile);
+    im->excludes(vi);
+    c->add_option("--seeds", *seeds, "Seeds file (plain-dot objects)")->check(CLI::ExistingFile);
+    c->callback([db, rig, object, images, video, seeds] {
+      if (images->empty() && video->empty()) throw InputError("session add-calibration: give --images or --video");
+      nlohmann::json seq;
+      seq["rig"] = fs::absolute(*rig).string();
+      seq["object"] = fs::absolute(*object).string();
+      if (!images->empty()) seq["images"] = fs::absolute(*images).string();
+      if (!video->empty()) seq["video"] = fs::absolute(*video).string();
+      if (!seeds->empty()) seq["seeds"] = fs::absolute(*seeds).string();
+      auto s = OpenExisting(*db);
+      session::Transaction t(s->db());
+      s->PutStationFile("calibration_sequence", seq.dump(2));
+      s->ClearSteps("");  // everything downstream of the calibration runs again
+      for (const auto& tk : s->Takes()) s->SetTakeStatus(tk.id, "recorded");
+      t.Commit();
+      std::printf("calibration sequence registered in %s\n", db->c_str());
+    });
+  }
+  {
+    auto db = std::make_shared<std::string>();
+    auto jobs = std::make_shared<int>(0);
+    auto quiet = std::make_shared<bool>(false);
+    CLI::App* c = cmd->add_subcommand(
+        "process",
+        "Process the session end to end: calibrate, track every take, propose representative frames, assemble the "
+        "articulation table, build the AV and MS models. Resumes where a previous run stopped.");
+    c->add_option("session,--db", *db, "Session database")->required();
+    c->add_option("--jobs", *jobs, "Takes tracked at once (default: the machine's cores)")->check(CLI::Range(0, 256));
+    c->add_flag("--quiet", *quiet, "No progress lines");
+    c->callback([db, jobs, quiet] {
+      pipeline::ProcessOptions o;
+      o.jobs = *jobs;
+      std::string last_stage;
+      int last_pct = -1;
+      const pipeline::JobContext job([&](const pipeline::Progress& p) {
+        if (*quiet) return;
+        const int pct = p.total > 0 ? 100 * p.done / p.total : 0;
+        if (p.stage == last_stage && pct / 10 == last_pct / 10 && p.done != p.total) return;
+        last_stage = p.stage;
+        last_pct = pct;
+        std::fprintf(stderr, "[%s] %d/%d %s\n", p.stage.c_str(), p.done, p.total, p.message.c_str());
+      });
+      PrintProcessReport(pipeline::ProcessSession(*db, o, job));
+    });
+  }
+  {
+    auto db = std::make_shared<std::string>();
+    auto table = std::make_shared<std::string>(), markers = std::make_shared<std::string>(),
+         trc = std::make_shared<std::string>(), html = std::make_shared<std::string>();
+    CLI::App* c = cmd->add_subcommand(
+        "export", "Export the articulation table (CSV), the markers (CSV, OpenSim TRC per take) and the session report (HTML)");
+    c->add_option("--db", *db, "Session database")->required();
+    c->add_option("--table", *table, "Articulation table CSV to write (docs/formats.md)");
+    c->add_option("--markers", *markers, "Markers of every tracked frame, CSV");
+    c->add_option("--trc-dir", *trc, "Folder for one OpenSim TRC file per tracked take");
+    c->add_option("--report", *html, "Session report, HTML");
+    c->callback([db, table, markers, trc, html] {
+      if (table->empty() && markers->empty() && trc->empty() && html->empty())
+        throw InputError("session export: give at least one of --table, --markers, --trc-dir, --report");
+      auto s = OpenExisting(*db);
+      if (!table->empty()) {
+        const pipeline::AssembledTable t = pipeline::AssembleTable(*s);
+        if (t.obs.num_observations() == 0) throw InputError(*db + ": no item has a usable representative frame");
+        WriteFileAtomically(*table, formats::FormatObservations(t.obs));
+        std::printf("wrote %d items to %s\n", t.obs.num_observations(), table->c_str());
+        for (const std::string& sk : t.skipped) std::fprintf(stderr, "skipped %s\n", sk.c_str());
+      }
+      if (!markers->empty()) {
+        WriteFileAtomically(*markers, pipeline::FormatMarkersCsv(*s));
+        std::printf("wrote the markers to %s\n", markers->c_str());
+      }
+      if (!trc->empty()) {
+        std::error_code ec;
+        fs::create_directories(*trc, ec);
+        if (ec) throw InputError(*trc + ": cannot create folder: " + ec.message());
+        int n = 0;
+        for (const auto& t : s->Takes()) {
+          if (s->ResultCount(t.id) == 0) continue;
+          std::string code;
+          for (const auto& it : s->Corpus())
+            if (it.id == t.item_id) code = it.code;
+          const std::string name = "take" + std::to_string(t.id) + "-" + code + "-" + std::to_string(t.attempt) + ".trc";
+          WriteFileAtomically(fs::path(*trc) / name, pipeline::FormatTrc(*s, t.id, name));
+          ++n;
+        }
+        std::printf("wrote %d TRC files to %s\n", n, trc->c_str());
+      }
+      if (!html->empty()) {
+        WriteFileAtomically(*html, pipeline::FormatSessionReport(*s));
+        std::printf("wrote the session report to %s\n", html->c_str());
+      }
     });
   }
 }

@@ -19,7 +19,9 @@ void PutResultLayout(session::SessionStore& store, const ResultLayout& layout) {
 
 ResultLayout GetResultLayout(session::SessionStore& store) {
   const auto text = store.StationFile("result_layout");
-  if (!text) throw InputError(store.db().path() + ": the session has no tracked results yet (no result layout)");
+  if (!text)
+    throw InputError(store.db().path() +
+                     ": the session has no tracked results yet (no result layout)");
   ResultLayout l;
   try {
     const auto j = nlohmann::json::parse(*text);
@@ -31,7 +33,8 @@ ResultLayout GetResultLayout(session::SessionStore& store) {
   return l;
 }
 
-std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& store, int window, const JobContext& job) {
+std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& store, int window,
+                                                     const JobContext& job) {
   std::map<std::int64_t, std::vector<session::Take>> by_item;
   for (const session::Take& t : store.Takes()) by_item[t.item_id].push_back(t);
   std::vector<std::string> none;
@@ -50,7 +53,8 @@ std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& stor
         const auto r = store.Result(t.id, f);
         if (!r) continue;
         frames.push_back(r->points);
-        usable.push_back(!(r->flags & kFlagUnusable) && store.GetValidation(t.id, f) != session::Validation::kRejected);
+        usable.push_back(!(r->flags & kFlagUnusable) &&
+                         store.GetValidation(t.id, f) != session::Validation::kRejected);
         index.push_back(f);
       }
       const auto s = SteadiestFrame(frames, usable, window);
@@ -90,8 +94,10 @@ AssembledTable AssembleTable(session::SessionStore& store) {
       continue;
     }
     const auto r = store.Result(rep->take_id, rep->frame_index);
-    if (!r || r->points.size() != 3 * layout.points.size() || r->measures.size() != layout.measures.size()) {
-      out.skipped.push_back(item.code + ": the result of its representative frame is missing or has another layout");
+    if (!r || r->points.size() != 3 * layout.points.size() ||
+        r->measures.size() != layout.measures.size()) {
+      out.skipped.push_back(
+          item.code + ": the result of its representative frame is missing or has another layout");
       continue;
     }
     obs.ids.push_back(item.code);
@@ -103,8 +109,10 @@ AssembledTable AssembleTable(session::SessionStore& store) {
   obs.coords.resize(n, static_cast<Eigen::Index>(3 * layout.points.size()));
   obs.measures.resize(n, static_cast<Eigen::Index>(layout.measures.size()));
   for (Eigen::Index i = 0; i < n; ++i) {
-    for (Eigen::Index c = 0; c < obs.coords.cols(); ++c) obs.coords(i, c) = rows_p[static_cast<size_t>(i)][static_cast<size_t>(c)];
-    for (Eigen::Index c = 0; c < obs.measures.cols(); ++c) obs.measures(i, c) = rows_m[static_cast<size_t>(i)][static_cast<size_t>(c)];
+    for (Eigen::Index c = 0; c < obs.coords.cols(); ++c)
+      obs.coords(i, c) = rows_p[static_cast<size_t>(i)][static_cast<size_t>(c)];
+    for (Eigen::Index c = 0; c < obs.measures.cols(); ++c)
+      obs.measures(i, c) = rows_m[static_cast<size_t>(i)][static_cast<size_t>(c)];
   }
   return out;
 }

@@ -34,8 +34,8 @@ std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& stor
                                                      const JobContext& job = {});
 
 struct AssembledTable {
-  model::Observations obs;             ///< one row per item: its representative frame
-  std::vector<std::string> skipped;    ///< "code: reason" for items left out
+  model::Observations obs;           ///< one row per item: its representative frame
+  std::vector<std::string> skipped;  ///< "code: reason" for items left out
 };
 
 /// Gathers the representative frame of each item (id and label: the item's code).

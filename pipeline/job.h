@@ -40,7 +40,8 @@ class JobContext {
  public:
   JobContext(ProgressFn progress = {}, const CancelToken* cancel = nullptr)
       : progress_(std::move(progress)), cancel_(cancel) {}
-  void Report(const std::string& stage, int done, int total, const std::string& message = "") const {
+  void Report(const std::string& stage, int done, int total,
+              const std::string& message = "") const {
     if (progress_) progress_({stage, done, total, message});
   }
   /// Throws Cancelled if cancellation was asked for.

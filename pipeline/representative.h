@@ -8,8 +8,8 @@
 namespace artiface::pipeline {
 
 struct SteadyFrame {
-  int frame = -1;          ///< index into the given frames
-  double motion_mm = 0;    ///< RMS motion per point and frame over the window
+  int frame = -1;        ///< index into the given frames
+  double motion_mm = 0;  ///< RMS motion per point and frame over the window
 };
 
 /// The frame at the centre of the window of `window` consecutive usable frames with the

@@ -97,6 +97,23 @@ CREATE TABLE IF NOT EXISTS models (
 );
 )sql";
 
+// Version 2: what the pipeline has finished (resume), and each take's initial labelling.
+constexpr const char* kSchemaV2 = R"sql(
+CREATE TABLE IF NOT EXISTS pipeline_steps (
+  step TEXT PRIMARY KEY,
+  info TEXT NOT NULL DEFAULT '{}',
+  done_at TEXT NOT NULL DEFAULT (strftime('%Y-%m-%dT%H:%M:%fZ', 'now'))
+);
+CREATE TABLE IF NOT EXISTS take_labels (
+  take_id INTEGER NOT NULL REFERENCES takes(id) ON DELETE CASCADE,
+  marker TEXT NOT NULL,
+  view INTEGER NOT NULL CHECK (view IN (0, 1)),
+  x REAL NOT NULL,
+  y REAL NOT NULL,
+  PRIMARY KEY (take_id, marker, view)
+) WITHOUT ROWID;
+)sql";
+
 std::vector<unsigned char> Pack(const std::vector<double>& v) {
   std::vector<unsigned char> b(v.size() * sizeof(double));
   if (!v.empty()) std::memcpy(b.data(), v.data(), b.size());
@@ -152,7 +169,13 @@ void SessionStore::Migrate() {
     db_.SetUserVersion(1);
     t.Commit();
   }
-  // Future migrations: if (v < 2) { ... SetUserVersion(2); } each in its own transaction.
+  if (v < 2) {
+    Transaction t(db_);
+    db_.Exec(kSchemaV2);
+    db_.SetUserVersion(2);
+    t.Commit();
+  }
+  // Each further migration: if (v < N) { ... SetUserVersion(N); } in its own transaction.
 }
 
 void SessionStore::SetSpeaker(const std::string& name, const std::string& notes) {
@@ -290,7 +313,8 @@ std::vector<FrameInfo> SessionStore::Frames(std::int64_t take_id) {
   return out;
 }
 
-void SessionStore::PutResults(std::int64_t take_id, const std::vector<FrameResult>& results) {
+void SessionStore::PutResults(std::int64_t take_id, const std::vector<FrameResult>& results,
+                              const std::string& status_after) {
   Transaction t(db_);
   Statement& s = db_.Prepare(
       "INSERT INTO frame_results(take_id, frame_index, points, measures, flags, quality) VALUES (?1, ?2, ?3, ?4, ?5, ?6) "
@@ -301,7 +325,19 @@ void SessionStore::PutResults(std::int64_t take_id, const std::vector<FrameResul
     s.Bind(1, take_id).Bind(2, r.frame_index).BindBlob(3, p.data(), p.size()).BindBlob(4, m.data(), m.size())
         .Bind(5, r.flags).Bind(6, r.quality_json.empty() ? std::string("{}") : r.quality_json).Run();
   }
+  if (!status_after.empty()) SetTakeStatus(take_id, status_after);
   t.Commit();
+}
+
+std::vector<FrameResult> SessionStore::Results(std::int64_t take_id) {
+  Statement& s = db_.Prepare(
+      "SELECT frame_index, points, measures, flags, quality FROM frame_results WHERE take_id = ?1 ORDER BY frame_index");
+  s.Bind(1, take_id);
+  std::vector<FrameResult> out;
+  while (s.Step())
+    out.push_back(FrameResult{static_cast<int>(s.Int(0)), Unpack(s.Blob(1)), Unpack(s.Blob(2)), s.Int(3), s.Text(4)});
+  s.Reset();
+  return out;
 }
 
 std::optional<FrameResult> SessionStore::Result(std::int64_t take_id, int frame_index) {
@@ -465,6 +501,46 @@ std::optional<std::string> SessionStore::LatestModel(const std::string& recipe) 
   Statement& s = db_.Prepare("SELECT content FROM models WHERE recipe = ?1 ORDER BY id DESC LIMIT 1");
   s.Bind(1, recipe);
   return FirstText(s);
+}
+
+void SessionStore::MarkStepDone(const std::string& step, const std::string& info_json) {
+  db_.Prepare("INSERT INTO pipeline_steps(step, info) VALUES (?1, ?2) ON CONFLICT(step) DO UPDATE SET "
+              "info = excluded.info, done_at = strftime('%Y-%m-%dT%H:%M:%fZ', 'now')")
+      .Bind(1, step).Bind(2, info_json.empty() ? std::string("{}") : info_json).Run();
+}
+
+std::optional<std::string> SessionStore::StepDone(const std::string& step) {
+  return FirstText(db_.Prepare("SELECT info FROM pipeline_steps WHERE step = ?1").Bind(1, step));
+}
+
+void SessionStore::ClearSteps(const std::string& prefix) {
+  db_.Prepare("DELETE FROM pipeline_steps WHERE substr(step, 1, length(?1)) = ?1").Bind(1, prefix).Run();
+}
+
+void SessionStore::SetTakeLabels(std::int64_t take_id, const std::vector<MarkerLabel>& labels) {
+  Transaction t(db_);
+  db_.Prepare("DELETE FROM take_labels WHERE take_id = ?1").Bind(1, take_id).Run();
+  Statement& s = db_.Prepare("INSERT INTO take_labels(take_id, marker, view, x, y) VALUES (?1, ?2, ?3, ?4, ?5)");
+  for (const MarkerLabel& l : labels) s.Bind(1, take_id).Bind(2, l.marker).Bind(3, l.view).Bind(4, l.x).Bind(5, l.y).Run();
+  t.Commit();
+}
+
+std::vector<MarkerLabel> SessionStore::TakeLabels(std::int64_t take_id) {
+  Statement& s = db_.Prepare("SELECT marker, view, x, y FROM take_labels WHERE take_id = ?1 ORDER BY marker, view");
+  s.Bind(1, take_id);
+  std::vector<MarkerLabel> out;
+  while (s.Step()) out.push_back({s.Text(0), static_cast<int>(s.Int(1)), s.Double(2), s.Double(3)});
+  s.Reset();
+  return out;
+}
+
+std::vector<std::pair<std::string, std::string>> SessionStore::LatestModels() {
+  Statement& s = db_.Prepare(
+      "SELECT recipe, report FROM models m WHERE id = (SELECT MAX(id) FROM models WHERE recipe = m.recipe) ORDER BY recipe");
+  std::vector<std::pair<std::string, std::string>> out;
+  while (s.Step()) out.emplace_back(s.Text(0), s.Text(1));
+  s.Reset();
+  return out;
 }
 
 }  // namespace artiface::session

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <optional>
+#include <utility>
 #include <string>
 #include <vector>
 
@@ -14,7 +15,7 @@
 namespace artiface::session {
 
 /// The schema version this build writes and reads.
-constexpr int kSchemaVersion = 1;
+constexpr int kSchemaVersion = 2;
 
 struct CorpusItem {
   std::int64_t id = 0;
@@ -48,6 +49,14 @@ struct FrameResult {
   std::vector<double> measures;      ///< in the session's measure order
   std::int64_t flags = 0;            ///< bit set, docs/session.md
   std::string quality_json;          ///< residuals and per-point state
+};
+
+/// A click on a marker's image in a take's first frame: the initial labelling the tracking
+/// starts from. view 0 = front, 1 = profile; x, y in sensor pixels.
+struct MarkerLabel {
+  std::string marker;
+  int view = 0;
+  double x = 0, y = 0;
 };
 
 enum class Validation { kUnreviewed, kAccepted, kRejected };
@@ -99,8 +108,12 @@ class SessionStore {
 
   // Per-frame results ----------------------------------------------------------------------
   /// Stores results of many frames in one transaction; a frame stored again replaces its
-  /// earlier result (so a resumed run never doubles a row).
-  void PutResults(std::int64_t take_id, const std::vector<FrameResult>& results);
+  /// earlier result (so a resumed run never doubles a row). A non-empty `status_after` sets
+  /// the take's status in the same transaction (e.g. "tracked" with its last batch).
+  void PutResults(std::int64_t take_id, const std::vector<FrameResult>& results,
+                  const std::string& status_after = "");
+  /// All stored results of a take, by frame.
+  std::vector<FrameResult> Results(std::int64_t take_id);
   std::optional<FrameResult> Result(std::int64_t take_id, int frame_index);
   int ResultCount(std::int64_t take_id);
   /// The frames of a take whose result has any flag set, in order.
@@ -134,6 +147,20 @@ class SessionStore {
   // Models ---------------------------------------------------------------------------------
   std::int64_t AddModel(const std::string& recipe, const std::string& model_json, const std::string& report_json);
   std::optional<std::string> LatestModel(const std::string& recipe);
+  /// (recipe, report JSON) of the latest model of each recipe.
+  std::vector<std::pair<std::string, std::string>> LatestModels();
+
+  // Initial labelling of takes --------------------------------------------------------------
+  void SetTakeLabels(std::int64_t take_id, const std::vector<MarkerLabel>& labels);
+  std::vector<MarkerLabel> TakeLabels(std::int64_t take_id);
+
+  // Pipeline steps (resume) ----------------------------------------------------------------
+  /// Records that a pipeline step finished (info: JSON); call inside the step's transaction.
+  void MarkStepDone(const std::string& step, const std::string& info_json = "{}");
+  /// The info of a finished step, or nothing if it has not finished.
+  std::optional<std::string> StepDone(const std::string& step);
+  /// Forgets the finished steps whose name starts with `prefix` ("" = all).
+  void ClearSteps(const std::string& prefix);
 
  private:
   void Migrate();

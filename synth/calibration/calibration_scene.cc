@@ -96,7 +96,7 @@ calib::CalibObject BuildObject(const CalibrationSceneOptions& o) {
   return obj;
 }
 
-Rigid3 PoseOfFrame(int k, int count, double side, uint64_t seed) {
+Rigid3 PoseOfFrame(int k, int count, double side, uint64_t seed, const Eigen::Vector3d& mid) {
   std::mt19937_64 rng(seed * 7919 + static_cast<uint64_t>(k));
   std::uniform_real_distribution<double> jitter(-1, 1);
   const double t = count > 1 ? static_cast<double>(k) / (count - 1) : 0.5;
@@ -111,9 +111,9 @@ Rigid3 PoseOfFrame(int k, int count, double side, uint64_t seed) {
                              Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitZ()))
                                 .toRotationMatrix() *
                             tilt;
-  const Eigen::Vector3d centre(-80 + 35 * std::sin(9.1 * t) + 3 * jitter(rng),
-                               30 * std::cos(6.7 * t) + 3 * jitter(rng),
-                               600 + 40 * std::sin(4.3 * t + 0.5) + 3 * jitter(rng));
+  const Eigen::Vector3d centre(mid.x() + 35 * std::sin(9.1 * t) + 3 * jitter(rng),
+                               mid.y() + 30 * std::cos(6.7 * t) + 3 * jitter(rng),
+                               mid.z() + 40 * std::sin(4.3 * t + 0.5) + 3 * jitter(rng));
   Rigid3 pose;
   pose.rotation = r;
   pose.translation = centre - r * Eigen::Vector3d(side / 2, side / 2, side / 2);
@@ -246,7 +246,7 @@ CalibrationScene MakeCalibrationScene(const CalibrationSceneOptions& options,
   const Eigen::Vector3d cam_centre = rig.cam_from_world.Inverse().translation;
   const Eigen::Vector3d virtual_centre = rig.mirror_in_world.Reflect(cam_centre);
   for (int k = 0; k < options.num_frames; ++k) {
-    const Rigid3 pose = PoseOfFrame(k, options.num_frames, options.box_side_mm, options.seed);
+    const Rigid3 pose = PoseOfFrame(k, options.num_frames, options.box_side_mm, options.seed, options.centre_mm);
     scene.world_from_object.push_back(pose);
     calib::FrameObservations f;
     f.frame_index = k;

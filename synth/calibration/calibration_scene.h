@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <vector>
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include "calib/calib_object.h"
@@ -28,6 +29,9 @@ struct CalibrationSceneOptions {
   uint64_t seed = 1;
   /// Edge of the box, mm; the three marked faces are x = side, y = 0 and z = 0.
   double box_side_mm = 80;
+  /// Where the box's centre moves about (world, mm): the face volume of the station. The
+  /// default suits DefaultCalibrationRig(); a session of the face scene uses its head's place.
+  Eigen::Vector3d centre_mm{-80, 0, 600};
   /// Coded object: markers per face edge (n x n per face), DICT_4X4_50.
   int markers_per_edge = 2;
   /// Dots object: dots per face edge and their diameter.

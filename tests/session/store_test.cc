@@ -124,6 +124,39 @@ TEST_P(Store, ValidationAndRepresentativeFrames) {
   EXPECT_TRUE(s.GetRepresentative(item)->overridden);
 }
 
+TEST_P(Store, PipelineStepsLabelsAndResultsWithStatus) {
+  SessionStore s(Path());
+  EXPECT_EQ(s.db().UserVersion(), kSchemaVersion);
+  EXPECT_FALSE(s.StepDone("calibrate"));
+  s.MarkStepDone("calibrate", R"({"sigma_px": 0.1})");
+  s.MarkStepDone("models");
+  EXPECT_EQ(*s.StepDone("calibrate"), R"({"sigma_px": 0.1})");
+  s.MarkStepDone("calibrate", R"({"sigma_px": 0.2})");  // replaced, not doubled
+  EXPECT_EQ(*s.StepDone("calibrate"), R"({"sigma_px": 0.2})");
+  s.ClearSteps("mod");
+  EXPECT_FALSE(s.StepDone("models"));
+  EXPECT_TRUE(s.StepDone("calibrate"));
+  s.EnsureReferenceCorpus();
+  Take t;
+  t.item_id = s.FindItem("a")->id;
+  t.video_path = "/x.afv";
+  t.content_hash = "0";
+  t.frame_count = 2;
+  const auto id = s.AddTake(t, {{0, 0, 0, 0}, {1, 1, 100, 0}});
+  s.SetTakeLabels(id, {{"ref1", 0, 10.5, 20}, {"ref1", 1, 700, 21}});
+  s.SetTakeLabels(id, {{"ref1", 0, 11, 20}});  // replaces the whole labelling
+  const auto labels = s.TakeLabels(id);
+  ASSERT_EQ(labels.size(), 1u);
+  EXPECT_EQ(labels[0].x, 11);
+  s.PutResults(id, {MakeResult(0, 2)});
+  EXPECT_EQ(s.GetTake(id)->status, "recorded");
+  s.PutResults(id, {MakeResult(1, 2)}, "tracked");
+  EXPECT_EQ(s.GetTake(id)->status, "tracked");
+  const auto all = s.Results(id);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[1].points, MakeResult(1, 2).points);
+}
+
 INSTANTIATE_TEST_SUITE_P(MemoryAndDisk, Store, ::testing::Values(false, true),
                          [](const auto& i) { return i.param ? std::string("disk") : std::string("memory"); });
 
@@ -153,6 +186,22 @@ TEST(StoreFiles, NotADatabaseNewerSchemaAndReaderDuringWrite) {
   EXPECT_EQ(reader.Corpus().size(), 34u);
   open.Commit();
   EXPECT_EQ(reader.Corpus().size(), 35u);
+}
+
+TEST(StoreFiles, MigratesAVersion1File) {
+  const fs::path db = Scratch("migrate") / "v1.db";
+  {
+    SessionStore s(db.string());
+    s.EnsureReferenceCorpus();
+    // Make it a version 1 file: without the tables version 2 added.
+    s.db().Exec("DROP TABLE pipeline_steps; DROP TABLE take_labels;");
+    s.db().SetUserVersion(1);
+  }
+  SessionStore s(db.string());
+  EXPECT_EQ(s.db().UserVersion(), 2);
+  EXPECT_EQ(s.Corpus().size(), 34u);  // kept
+  s.MarkStepDone("calibrate");
+  EXPECT_TRUE(s.StepDone("calibrate"));
 }
 
 TEST(StoreFiles, KillDuringWritesLeavesAReadableDatabase) {

@@ -1,0 +1,46 @@
+// `artiface session process`: the whole session from video to models, step by step:
+// check the inputs, calibrate from the session's calibration sequence, track every take
+// (in parallel), propose the representative frames, assemble the articulation table, build
+// the AV and MS models and store them with their reports. Every step records its
+// completion in the session in the same transaction as its results, so a run that was
+// killed or cancelled resumes where it stopped and never doubles or loses a row
+// (docs/session.md, "Processing").
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "pipeline/job.h"
+
+namespace artiface::pipeline {
+
+struct ProcessOptions {
+  int jobs = 0;          ///< takes tracked at once; 0 = the machine's cores
+  int batch_frames = 8;  ///< frames stored per transaction
+  int window = 5;        ///< frames of the steadiest stretch (representative frames)
+  /// Tests only: caps the writer connection's database size (PRAGMA max_page_count) to
+  /// simulate a full disk; 0 = no cap.
+  int max_page_count = 0;
+};
+
+struct ProcessReport {
+  std::vector<std::string> done;     ///< steps run in this call, with what they did
+  std::vector<std::string> skipped;  ///< steps found finished already
+  int takes_tracked = 0;             ///< in this call
+  int frames_tracked = 0;            ///< in this call
+  int frames_with_head = 0, frames_with_jaw = 0, frames_with_lips = 0;  ///< in this call
+  double seconds_decoding = 0, seconds_tracking = 0;                    ///< summed over the workers
+  std::vector<std::string>
+      missing;                      ///< what the table lacks, e.g. "lip01..lip30: lips not tracked"
+  std::vector<std::string> models;  ///< "av: built" or "ms: not built: reason"
+};
+
+/// Processes the session database `db_path`. Throws InputError with a message naming the
+/// file, take or frame for: a missing database, a corrupt one (it is not modified), a
+/// missing station file or calibration, a take whose video is missing or changed since it
+/// was added, a take with no labelling, a full disk (what was committed stays; the file
+/// stays readable), and Cancelled if `job` is cancelled.
+ProcessReport ProcessSession(const std::string& db_path, const ProcessOptions& options,
+                             const JobContext& job = {});
+
+}  // namespace artiface::pipeline

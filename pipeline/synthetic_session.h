@@ -1,0 +1,59 @@
+// A whole synthetic session as the station would hold it after recording: the calibration
+// sequence of the face scene's rig, one take per corpus item (synth::WriteSyntheticSession),
+// and the session database with the station files, the calibration sequence, the takes and
+// each take's initial labelling. Then the comparison of what the pipeline recovered with the
+// generator's truth. Used by `artiface demo`, the pipeline tests and the benchmark.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "model/observations.h"
+#include "session/store.h"
+
+namespace artiface::pipeline {
+
+struct SyntheticStudyOptions {
+  std::filesystem::path dir;       ///< created; must not hold a session already
+  std::vector<std::string> items;  ///< corpus ids; empty = the 34 reference items
+  int frames_per_item = 16;
+  int calibration_frames = 10;
+  std::uint64_t seed = 1;
+  std::function<void(const std::string& what, int done, int total)> progress;
+};
+
+struct SyntheticStudy {
+  std::filesystem::path db;                      ///< dir/session.db
+  std::vector<std::filesystem::path> take_dirs;  ///< one per item, in item order
+  std::vector<std::string> items;
+};
+
+/// Writes the study. The labelling of each take stands for the researcher's clicks: every
+/// marker visible in a view of the first frame, at its true image position rounded to the
+/// nearest pixel (what the tracking tests use too). Nothing else comes from the truth.
+SyntheticStudy WriteSyntheticStudy(const SyntheticStudyOptions& options);
+
+/// Recovered minus true, over the representative frames of the items.
+struct TruthComparison {
+  struct Row {
+    std::string name;  ///< a point group (skin, incisor, lips) or a measure
+    int compared = 0;  ///< values (points or measures) present in both
+    int missing = 0;   ///< true values the pipeline did not recover
+    double rms = 0;    ///< mm (3D distance for points)
+    double max = 0;
+  };
+  std::vector<Row> rows;
+  int items = 0;
+};
+/// The generator's true table at the representative frames the pipeline chose (head frame,
+/// every point and measure): what a perfect tracking would have given. For comparison only;
+/// it is never stored in the session.
+model::Observations TruthAtRepresentativeFrames(session::SessionStore& store,
+                                                const SyntheticStudy& study);
+
+TruthComparison CompareWithTruth(session::SessionStore& store, const SyntheticStudy& study);
+
+}  // namespace artiface::pipeline

@@ -1,0 +1,180 @@
+#include "pipeline/track_take_adapter.h"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <nlohmann/json.hpp>
+
+#include "calib/calib_io.h"
+#include "calib/rig_io.h"
+#include "capture/recording.h"
+#include "tracking/geometry.h"
+#include "tracking/layout.h"
+#include "tracking/tracker.h"
+#include "util/error.h"
+
+namespace artiface::pipeline {
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+constexpr int kLipPoints = 30, kSkinPoints = 32;
+
+std::string Two(int i) {
+  char b[16];
+  std::snprintf(b, sizeof b, "%02d", i);
+  return b;
+}
+
+double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+ResultLayout TrackedResultLayout() {
+  ResultLayout l;
+  l.points.push_back("incisor");
+  for (int i = 1; i <= kLipPoints; ++i) l.points.push_back("lip" + Two(i));
+  for (int i = 1; i <= kSkinPoints; ++i) l.points.push_back("skin" + Two(i));
+  l.measures = {"JawHei", "JawAdv", "ProTop", "LipHei", "LipTop"};
+  return l;
+}
+
+TakeTrackingSummary TrackTake(
+    const TakeTrackingInput& in, int batch_frames,
+    const std::function<void(std::vector<session::FrameResult>&&, bool)>& sink,
+    const JobContext& job) {
+  ARTIFACE_CHECK(batch_frames > 0);
+  const calib::CalibrationFile cal =
+      calib::ParseCalibration(in.calibration_json, in.name + ": session calibration");
+  const calib::RigFile rig = calib::ParseRig(in.rig_json, in.name + ": station file 'rig'");
+  const tracking::TrackingLayout layout = tracking::TrackingLayoutFromJson(
+      in.bead_layout_json, in.name + ": station file 'bead_layout'");
+  std::array<cv::Rect, 2> regions;
+  for (int v = 0; v < 2; ++v) {
+    const calib::ViewRegion& r =
+        rig.rig.Region(v == 0 ? calib::View::kFront : calib::View::kProfile);
+    regions[static_cast<size_t>(v)] = cv::Rect(r.x, r.y, r.width, r.height);
+  }
+
+  // The initial labelling: clicks on the first frame. The head pose to start from is the
+  // head frame these clicks give (the three references triangulated).
+  std::vector<tracking::MarkerImages> clicks(layout.markers.size());
+  for (const session::MarkerLabel& l : in.labels) {
+    const int i = layout.IndexOf(l.marker);
+    if (i < 0) throw InputError(in.name + ": labelling names an unknown marker '" + l.marker + "'");
+    if (l.view != 0 && l.view != 1)
+      throw InputError(in.name + ": labelling of " + l.marker + ": view must be 0 or 1");
+    clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(l.view)] =
+        Eigen::Vector2d(l.x, l.y);
+  }
+  const tracking::FrameGeometry start = tracking::ComputeFrameGeometry(cal.cameras, layout, clicks);
+  if (!start.head_valid)
+    throw InputError(in.name +
+                     ": its labelling does not give a head frame (ref1, ref2 and ref3 must be "
+                     "clicked in both views)");
+  tracking::Tracker tracker(cal.cameras, regions, layout, start.world_from_head);
+  tracker.SetInitialImages(clicks);
+
+  // Where each output point comes from: the skin markers by name; lips are not tracked.
+  const ResultLayout out_layout = TrackedResultLayout();
+  std::vector<int> marker_of_point(out_layout.points.size(), -1);
+  for (size_t p = 0; p < out_layout.points.size(); ++p)
+    marker_of_point[p] = layout.IndexOf(out_layout.points[p]);
+
+  capture::RecordingReader reader(in.video);
+  reader.Open();
+  const auto n = reader.FrameCount();
+  TakeTrackingSummary sum;
+  std::vector<session::FrameResult> batch;
+  capture::Frame frame;
+  for (int64_t f = 0; f < n; ++f) {
+    job.CheckCancelled();
+    const auto t0 = std::chrono::steady_clock::now();
+    frame = reader.ReadAt(f);
+    const auto t1 = std::chrono::steady_clock::now();
+    const tracking::TrackedFrame tf = tracker.Track(f, frame.image);
+    const auto t2 = std::chrono::steady_clock::now();
+    sum.seconds_decoding += Seconds(t0, t1);
+    sum.seconds_tracking += Seconds(t1, t2);
+    ++sum.frames;
+
+    session::FrameResult r;
+    r.frame_index = static_cast<int>(f);
+    r.points.assign(3 * out_layout.points.size(), kNan);
+    r.measures.assign(out_layout.measures.size(), kNan);
+    const tracking::FrameGeometry& g = tf.geometry;
+    bool marker_missing = false;
+    nlohmann::json missing = nlohmann::json::array();
+    if (g.head_valid) {
+      ++sum.head_frames;
+      for (size_t p = 0; p < out_layout.points.size(); ++p) {
+        const int m = marker_of_point[p];
+        if (m < 0) continue;
+        const tracking::MarkerPoint& mp = g.markers[static_cast<size_t>(m)];
+        if (!mp.valid) {
+          marker_missing = true;
+          missing.push_back(out_layout.points[p]);
+          continue;
+        }
+        for (int k = 0; k < 3; ++k) r.points[3 * p + static_cast<size_t>(k)] = mp.head_mm[k];
+      }
+      if (g.jaw_valid && std::isfinite(g.jaw_hei_mm)) {
+        ++sum.jaw_frames;
+        for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = g.incisor_head_mm[k];
+        r.measures[0] = g.jaw_hei_mm;
+        r.measures[1] = g.jaw_adv_mm;
+      } else {
+        marker_missing = true;
+        missing.push_back("incisor");
+      }
+    }
+    r.flags = kFlagLipsNotTracked;
+    if (!g.head_valid) r.flags |= kFlagUnusable;
+    if (marker_missing) r.flags |= kFlagMarkerMissing;
+    const tracking::FrameQuality& q = tf.quality;
+    auto num = [](double v) {
+      return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+    };
+    nlohmann::json qj = {{"markers", q.markers},
+                         {"missing", q.missing},
+                         {"ambiguous", q.ambiguous},
+                         {"inconsistent", q.inconsistent},
+                         {"rms_triangulation_residual_px", num(q.rms_triangulation_residual_px)},
+                         {"max_triangulation_residual_px", num(q.max_triangulation_residual_px)},
+                         {"head_fit_rms_mm", num(q.head_fit_rms_mm)},
+                         {"jaw_fit_rms_mm", num(q.jaw_fit_rms_mm)},
+                         {"head_valid", q.head_valid},
+                         {"jaw_valid", q.jaw_valid},
+                         {"cold", q.cold},
+                         {"lips", "not tracked"},
+                         {"missing_points", missing}};
+    // Each marker without a 3D position and why, per view (front, profile).
+    nlohmann::json lost = nlohmann::json::object();
+    for (size_t m = 0; m < tf.flags.size(); ++m) {
+      const tracking::MarkerFlags& mf = tf.flags[m];
+      if (!mf.missing()) continue;
+      nlohmann::json why = nlohmann::json::array();
+      for (size_t v = 0; v < 2; ++v)
+        why.push_back(mf.ambiguous[v]    ? "ambiguous"
+                      : !mf.predicted[v] ? "no prediction"
+                                         : tracking::BeadStatusName(mf.detection[v]));
+      if (mf.inconsistent) why.push_back("inconsistent");
+      lost[layout.markers[m].name] = why;
+    }
+    qj["missing_markers"] = lost;
+    r.quality_json = qj.dump();
+    batch.push_back(std::move(r));
+    if (static_cast<int>(batch.size()) == batch_frames || f + 1 == n) {
+      sink(std::move(batch), f + 1 == n);
+      batch.clear();
+    }
+  }
+  if (n == 0) sink({}, true);
+  return sum;
+}
+
+}  // namespace artiface::pipeline

@@ -1,0 +1,57 @@
+// The one place where the pipeline calls the tracking. It turns one take's video, the
+// session's calibration, rig, bead layout and the take's initial labelling into per-frame
+// results in the session's result layout. Everything the tracking does not deliver yet is
+// stored as missing (NaN) and flagged, never filled in. When the tracking grows a per-take
+// function (and the lips), only this file and its .cc change.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "pipeline/assemble.h"
+#include "pipeline/job.h"
+#include "session/store.h"
+
+namespace artiface::pipeline {
+
+/// More bits of FrameResult::flags (docs/session.md), beside kFlagMarkerMissing/kFlagUnusable.
+enum TrackingFlags : std::int64_t {
+  kFlagLipsNotTracked = 4,  ///< lip points and ProTop, LipHei, LipTop not measured (NaN)
+};
+
+/// The layout of every result this adapter writes: incisor, lip01..lip30, skin01..skin32
+/// (the model core's point names, head frame, mm), then JawHei JawAdv ProTop LipHei LipTop.
+ResultLayout TrackedResultLayout();
+
+struct TakeTrackingInput {
+  std::filesystem::path video;   ///< the take's recording (.afv)
+  std::string calibration_json;  ///< the session's current calibration (artiface-calibration)
+  std::string rig_json;          ///< station file "rig": the two view regions
+  std::string bead_layout_json;  ///< station file "bead_layout"
+  std::vector<session::MarkerLabel> labels;  ///< clicks on the first frame's markers
+  std::string name;                          ///< for messages, e.g. "take 3 (apa)"
+};
+
+/// What the tracking of a take gave, over all its frames.
+struct TakeTrackingSummary {
+  int frames = 0;
+  int head_frames = 0;  ///< frames with a head frame (points and jaw measured)
+  int jaw_frames = 0;   ///< frames with JawHei and JawAdv
+  int lip_frames = 0;   ///< frames with the lips measured (0 until tracking has lips)
+  double seconds_decoding = 0, seconds_tracking = 0;
+};
+
+/// Tracks the take's frames [0, frame count) in order and hands over every
+/// `batch_frames` consecutive results (and the last, shorter batch) to `sink`, from the
+/// calling thread. Throws InputError naming the file or the frame on bad input (a video
+/// that cannot be decoded, a labelling that names an unknown marker, a calibration or rig
+/// that does not parse), Cancelled at a check point between frames.
+TakeTrackingSummary TrackTake(
+    const TakeTrackingInput& input, int batch_frames,
+    const std::function<void(std::vector<session::FrameResult>&&, bool last)>& sink,
+    const JobContext& job);
+
+}  // namespace artiface::pipeline

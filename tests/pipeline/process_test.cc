@@ -1,0 +1,364 @@
+// The end-to-end pipeline on a small synthetic study (3 items): processing, idempotent
+// re-runs, a process killed with SIGKILL and resumed (compared row by row with an
+// uninterrupted run), a reader during the writes, and the errors: missing video, changed
+// video, corrupt database, full disk. Exports on :memory:.
+#include "pipeline/process.h"
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <signal.h>
+#include <sys/wait.h>
+#include <tuple>
+#include <unistd.h>
+
+#include <gtest/gtest.h>
+
+#include "pipeline/assemble.h"
+#include "pipeline/export.h"
+#include "pipeline/synthetic_session.h"
+#include "pipeline/track_take_adapter.h"
+#include "session/store.h"
+#include "util/atomic_file.h"
+#include "util/error.h"
+#include "util/file_hash.h"
+
+namespace artiface::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path Scratch(const std::string& name) {
+  const auto p = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "pipeline" / name;
+  fs::remove_all(p);
+  fs::create_directories(p);
+  return p;
+}
+
+// One study for the whole suite; each test works on a copy of its database.
+class PipelineTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    const fs::path dir = Scratch("study");
+    SyntheticStudyOptions o;
+    o.dir = dir;
+    o.items = {"a", "i", "u"};
+    o.frames_per_item = 12;
+    o.calibration_frames = 6;
+    o.seed = 3;
+    study_ = new SyntheticStudy(WriteSyntheticStudy(o));
+  }
+  static void TearDownTestSuite() {
+    delete study_;
+    study_ = nullptr;
+  }
+  static fs::path CopyDb(const std::string& name) {
+    const fs::path dir = Scratch(name);
+    const fs::path db = dir / "session.db";
+    fs::copy_file(study_->db, db);
+    return db;
+  }
+  // Every stored row that processing writes, for comparing two runs.
+  using Rows = std::map<std::tuple<std::int64_t, int>,
+                        std::tuple<std::vector<double>, std::vector<double>, std::int64_t>>;
+  static Rows AllResults(session::SessionStore& s) {
+    Rows rows;
+    for (const auto& t : s.Takes())
+      for (const auto& r : s.Results(t.id))
+        rows[{t.id, r.frame_index}] = {r.points, r.measures, r.flags};
+    return rows;
+  }
+  static bool SameRows(const Rows& a, const Rows& b) {
+    if (a.size() != b.size()) return false;
+    for (const auto& [k, v] : a) {
+      const auto it = b.find(k);
+      if (it == b.end()) return false;
+      const auto& [p1, m1, f1] = v;
+      const auto& [p2, m2, f2] = it->second;
+      if (f1 != f2 || p1.size() != p2.size() || m1.size() != m2.size()) return false;
+      // Bitwise, NaN included: the pipeline is deterministic.
+      if (!p1.empty() && std::memcmp(p1.data(), p2.data(), p1.size() * sizeof(double)) != 0)
+        return false;
+      if (!m1.empty() && std::memcmp(m1.data(), m2.data(), m1.size() * sizeof(double)) != 0)
+        return false;
+    }
+    return true;
+  }
+  static int Count(session::SessionStore& s, const std::string& sql) {
+    session::Statement& st = s.db().Prepare(sql);
+    st.Step();
+    const int n = static_cast<int>(st.Int(0));
+    st.Reset();
+    return n;
+  }
+  static SyntheticStudy* study_;
+};
+SyntheticStudy* PipelineTest::study_ = nullptr;
+
+TEST_F(PipelineTest, ProcessesEveryTakeAndARerunChangesNothing) {
+  const fs::path db = CopyDb("rerun");
+  int progress_calls = 0;
+  const ProcessReport r1 = ProcessSession(db.string(), {2, 4, 5, 0},
+                                          JobContext([&](const Progress&) { ++progress_calls; }));
+  EXPECT_GT(progress_calls, 0);
+  EXPECT_EQ(r1.takes_tracked, 3);
+  EXPECT_EQ(r1.frames_tracked, 36);
+  session::SessionStore s(db.string());
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM takes WHERE status = 'tracked'"), 3);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 1);
+  for (const char* step : {"calibrate", "propose-frames", "models"})
+    EXPECT_TRUE(s.StepDone(step)) << step;
+  // What the tracking does not deliver is missing, never filled in: lips and lip measures.
+  for (const auto& t : s.Takes())
+    for (const auto& res : s.Results(t.id)) {
+      ASSERT_EQ(res.points.size(), 3 * TrackedResultLayout().points.size());
+      EXPECT_TRUE(res.flags & kFlagLipsNotTracked);
+      for (size_t k = 3; k < 3 * 31; ++k) EXPECT_TRUE(std::isnan(res.points[k]));  // lip01..lip30
+      for (size_t m = 2; m < 5; ++m)
+        EXPECT_TRUE(std::isnan(res.measures[m]));  // ProTop LipHei LipTop
+    }
+  bool lips_reported = false;
+  for (const auto& m : r1.missing)
+    lips_reported = lips_reported || m.find("lips") != std::string::npos;
+  EXPECT_TRUE(lips_reported);
+  const Rows before = AllResults(s);
+  const int models_before = Count(s, "SELECT COUNT(*) FROM models");
+
+  const ProcessReport r2 = ProcessSession(db.string(), {2, 4, 5, 0});
+  EXPECT_EQ(r2.takes_tracked, 0);
+  EXPECT_EQ(r2.skipped.size(), 4u);  // calibrate, track, propose-frames, models
+  EXPECT_TRUE(SameRows(before, AllResults(s)));
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 1);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM models"), models_before);
+}
+
+TEST_F(PipelineTest, CancellationStopsAndTheNextRunFinishes) {
+  const fs::path db = CopyDb("cancel");
+  CancelToken cancel;
+  const JobContext job(
+      [&](const Progress& p) {
+        if (p.stage == "track" && p.done >= 8) cancel.Cancel();
+      },
+      &cancel);
+  EXPECT_THROW(ProcessSession(db.string(), {1, 4, 5, 0}, job), Cancelled);
+  {
+    session::SessionStore s(db.string());
+    const int n = Count(s, "SELECT COUNT(*) FROM frame_results");
+    EXPECT_GE(n, 8);
+    EXPECT_LT(n, 36);
+  }
+  ProcessSession(db.string(), {2, 4, 5, 0});
+  session::SessionStore s(db.string());
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
+}
+
+#ifdef ARTIFACE_EXE
+// Runs `artiface session process DB` in a child process; returns its pid.
+pid_t StartProcess(const fs::path& db) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const std::string log = db.string() + ".log";
+    if (!std::freopen(log.c_str(), "w", stdout) || !std::freopen(log.c_str(), "a", stderr))
+      _exit(126);
+    execl(ARTIFACE_EXE, ARTIFACE_EXE, "session", "process", db.c_str(), "--jobs", "2", "--quiet",
+          static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  return pid;
+}
+
+int Wait(pid_t pid) {
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return status;
+}
+
+TEST_F(PipelineTest, KilledWithSigkillResumesToTheSameResultsAndAReaderReadsMeanwhile) {
+  const fs::path ref = CopyDb("kill-reference"), db = CopyDb("kill");
+  const int ref_status = Wait(StartProcess(ref));
+  ASSERT_TRUE(WIFEXITED(ref_status) && WEXITSTATUS(ref_status) == 0)
+      << ReadFile(ref.string() + ".log");
+
+  const pid_t pid = StartProcess(db);
+  // A reader on its own connection while the pipeline writes: it sees whole batches only
+  // (a multiple of 8 rows per take, or the whole take) and counts that never go down.
+  int seen = 0, reads = 0;
+  bool consistent = true;
+  {
+    session::SessionStore reader(db.string());
+    for (int i = 0; i < 20000 && seen < 12; ++i) {
+      usleep(2000);
+      try {
+        int total = 0;
+        for (const auto& t : reader.Takes()) {
+          const int n = reader.ResultCount(t.id);
+          total += n;
+          if (n % 8 != 0 && n != t.frame_count) consistent = false;
+          if (t.status == "tracked" && n != t.frame_count) consistent = false;
+        }
+        if (total < seen) consistent = false;
+        seen = total;
+        ++reads;
+      } catch (const session::SqliteError&) {
+        // the schema may not be readable for a moment at the very start; try again
+      }
+    }
+  }
+  kill(pid, SIGKILL);
+  const int st = Wait(pid);
+  ASSERT_TRUE(WIFSIGNALED(st)) << "the process ended before it could be killed";
+  EXPECT_TRUE(consistent);
+  EXPECT_GT(reads, 0);
+  {
+    session::SessionStore s(db.string());
+    const int n = Count(s, "SELECT COUNT(*) FROM frame_results");
+    EXPECT_GE(n, 12) << "killed after some frames were stored";
+    EXPECT_LT(n, 36) << "killed in the middle";
+    session::Statement& ic = s.db().Prepare("PRAGMA integrity_check");
+    ic.Step();
+    EXPECT_EQ(ic.Text(0), "ok");
+    ic.Reset();
+  }
+  const int again = Wait(StartProcess(db));
+  ASSERT_TRUE(WIFEXITED(again) && WEXITSTATUS(again) == 0) << ReadFile(db.string() + ".log");
+  session::SessionStore a(ref.string()), b(db.string());
+  EXPECT_EQ(Count(b, "SELECT COUNT(*) FROM frame_results"), 36);  // none doubled, none lost
+  EXPECT_TRUE(SameRows(AllResults(a), AllResults(b)));
+  EXPECT_EQ(Count(b, "SELECT COUNT(*) FROM calibrations"), 1);
+  EXPECT_EQ(Count(a, "SELECT COUNT(*) FROM models"), Count(b, "SELECT COUNT(*) FROM models"));
+  for (const auto& item : a.Corpus()) {
+    const auto ra = a.GetRepresentative(item.id), rb = b.GetRepresentative(item.id);
+    ASSERT_EQ(ra.has_value(), rb.has_value()) << item.code;
+    if (ra) {
+      EXPECT_EQ(ra->take_id, rb->take_id);
+      EXPECT_EQ(ra->frame_index, rb->frame_index);
+    }
+  }
+}
+#endif
+
+// Expects ProcessSession to throw InputError whose message holds every one of `words`.
+void ExpectInputError(const fs::path& db, const std::vector<std::string>& words,
+                      const ProcessOptions& o = {2, 4, 5, 0}) {
+  try {
+    ProcessSession(db.string(), o);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    for (const auto& w : words)
+      EXPECT_NE(std::string(e.what()).find(w), std::string::npos) << e.what() << " lacks " << w;
+  }
+}
+
+TEST_F(PipelineTest, MissingOrChangedVideoIsRefusedBeforeAnyWork) {
+  const fs::path dir = Scratch("videos");
+  const fs::path db = CopyDb("videos-db");
+  const fs::path video = dir / "copy.afv";
+  std::int64_t take_id = 0;
+  {
+    session::SessionStore s(db.string());
+    const auto t = s.Takes().at(1);
+    take_id = t.id;
+    fs::copy_file(t.video_path, video);
+    s.db()
+        .Prepare("UPDATE takes SET video_path = ?1 WHERE id = ?2")
+        .Bind(1, video.string())
+        .Bind(2, take_id)
+        .Run();
+  }
+  fs::rename(video, dir / "moved.afv");
+  ExpectInputError(db, {"take " + std::to_string(take_id), video.string(), "missing"});
+  fs::rename(dir / "moved.afv", video);
+  {
+    std::ofstream f(video, std::ios::app | std::ios::binary);
+    f << 'x';
+  }
+  ExpectInputError(db, {"take " + std::to_string(take_id), video.string(), "changed"});
+  session::SessionStore s(db.string());
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 0);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 0);
+}
+
+TEST_F(PipelineTest, CorruptDatabaseIsNamedAndLeftAlone) {
+  const fs::path db = CopyDb("corrupt");
+  {
+    // Overwrite pages 2 to 4 whole (b-tree headers included); page 1, the header, stays.
+    std::fstream f(db, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(4096);
+    const std::string junk(3 * 4096, '\x5a');
+    f.write(junk.data(), static_cast<std::streamsize>(junk.size()));
+  }
+  const std::string before = FileContentHash(db);
+  ExpectInputError(db, {db.string(), "corrupt", "not modified"});
+  EXPECT_EQ(FileContentHash(db), before);
+  EXPECT_FALSE(fs::exists(db.string() + "-wal") && fs::file_size(db.string() + "-wal") > 0);
+}
+
+TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
+  const fs::path db = CopyDb("full");
+  CancelToken cancel;
+  EXPECT_THROW(ProcessSession(db.string(), {1, 4, 5, 0},
+                              JobContext(
+                                  [&](const Progress& p) {
+                                    if (p.stage == "track") cancel.Cancel();
+                                  },
+                                  &cancel)),
+               Cancelled);
+  int pages = 0, stored = 0;
+  {
+    session::SessionStore s(db.string());
+    pages = Count(s, "PRAGMA page_count");
+    stored = Count(s, "SELECT COUNT(*) FROM frame_results");
+  }
+  ProcessOptions o{1, 4, 5, 0};
+  o.max_page_count = pages + 1;  // no room for the next batch of frames
+  ExpectInputError(db, {db.string(), "disk is full", "resume"}, o);
+  session::SessionStore s(db.string());
+  session::Statement& ic = s.db().Prepare("PRAGMA integrity_check");
+  ic.Step();
+  EXPECT_EQ(ic.Text(0), "ok");
+  ic.Reset();
+  const int n = Count(s, "SELECT COUNT(*) FROM frame_results");
+  EXPECT_EQ(n % 4, 0);  // whole batches only
+  EXPECT_GE(n, stored);
+  EXPECT_LT(n, 36);
+  // Room again: it resumes and finishes.
+  ProcessSession(db.string(), {2, 4, 5, 0});
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
+}
+
+TEST(Export, TrcAndMarkersCsvOnAMemoryDatabase) {
+  session::SessionStore s(":memory:");
+  const auto item = s.AddCorpusItem("apa", "");
+  session::Take t;
+  t.item_id = item;
+  t.video_path = "/nowhere.afv";
+  t.content_hash = "0";
+  t.frame_count = 3;
+  std::vector<session::FrameInfo> frames;
+  for (int f = 0; f < 3; ++f) frames.push_back({f, f, f * 16'666'667LL, 0});
+  const auto id = s.AddTake(t, frames);
+  PutResultLayout(s, {{"incisor", "skin01"}, {"JawHei"}});
+  std::vector<session::FrameResult> rs;
+  for (int f = 0; f < 3; ++f) rs.push_back({f, {1.0 * f, 2, 3, NAN, NAN, NAN}, {0.5}, 1, "{}"});
+  s.PutResults(id, rs, "tracked");
+  const std::string trc = FormatTrc(s, id, "x.trc");
+  EXPECT_EQ(trc.rfind("PathFileType\t4\t(X/Y/Z)\tx.trc\n", 0), 0u);
+  EXPECT_NE(trc.find("\nFrame#\tTime\tincisor\t\t\tskin01\t\t\n"), std::string::npos);
+  EXPECT_NE(trc.find("\t\tX1\tY1\tZ1\tX2\tY2\tZ2\n"), std::string::npos);
+  EXPECT_NE(trc.find("mm"), std::string::npos);
+  // Frame 2 at 1/30 s; skin01 missing: three empty fields.
+  EXPECT_NE(trc.find("\n3\t0.033333\t2.0000\t2.0000\t3.0000\t\t\t\n"), std::string::npos) << trc;
+  const std::string csv = FormatMarkersCsv(s);
+  EXPECT_EQ(csv.substr(0, csv.find('\n')),
+            "take,item,attempt,frame,time_s,flags,incisor_x,incisor_y,incisor_z,skin01_x,skin01_y,"
+            "skin01_z,JawHei");
+  EXPECT_NE(csv.find("\n1,apa,1,1,0.016667,1,1.0000,2.0000,3.0000,,,,0.5000\n"), std::string::npos)
+      << csv;
+  EXPECT_NE(FormatSessionReport(s).find("<h1>Session report</h1>"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace artiface::pipeline
