@@ -158,11 +158,12 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
   }
   // For reference: the same models of the generator's true table at the same frames, what a
   // complete tracking would give. Never stored in the session.
-  const model::Observations truth = pipeline::TruthAtRepresentativeFrames(s, study);
+  const model::Observations truth = pipeline::TruthAtRepresentativeFrames(s, study, true);
   for (const char* name : {"av", "ms"}) {
     std::printf(
-        "\n== %s model of the TRUE table at the same frames (reference, not from video) ==\n",
-        name);
+        "\n== %s model of the generator's TRUE table (reference, NOT from video): %d items at the "
+        "pipeline's representative frames, or the middle of the take where it chose none ==\n",
+        name, truth.num_observations());
     try {
       model::LinearModel m = model::BuildModel(truth, formats::LoadRecipe(name).recipe);
       m.unit = "mm";
@@ -179,7 +180,14 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
       "\nSession report: %s\nTime: synthesis %.1f s, processing %.1f s, comparison and report %.1f "
       "s\n",
       html.c_str(), sec(t0, t1), sec(t1, t2), sec(t2, t3));
-  if (failed || missing_rows)
+  if (cmp.items == 0)
+    std::printf(
+        "Verdict: NOTHING recovered from video: no item has a representative frame (%s); the AV "
+        "and MS "
+        "models cannot be built from video yet\n",
+        rep.frames_with_head == 0 ? "the tracking gives no head frame in any frame"
+                                  : "no usable frames");
+  else if (failed || missing_rows)
     std::printf(
         "Verdict: %d comparison(s) out of tolerance, %d not recovered from video (the tracking "
         "does not deliver "

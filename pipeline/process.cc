@@ -236,12 +236,13 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
   const JobContext worker_job({}, &stop);
   std::vector<TakeTrackingSummary> sums(todo.size());
 
+  const auto track = opt.track_take ? opt.track_take : decltype(opt.track_take)(TrackTake);
   auto worker = [&] {
     for (;;) {
       const size_t k = next.fetch_add(1);
       if (k >= todo.size() || stop.cancelled()) break;
       try {
-        sums[k] = TrackTake(
+        sums[k] = track(
             inputs[k], opt.batch_frames,
             [&](std::vector<session::FrameResult>&& b, bool last) {
               std::unique_lock<std::mutex> l(mu);

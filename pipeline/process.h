@@ -7,10 +7,12 @@
 // (docs/session.md, "Processing").
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "pipeline/job.h"
+#include "pipeline/track_take_adapter.h"
 
 namespace artiface::pipeline {
 
@@ -21,6 +23,12 @@ struct ProcessOptions {
   /// Tests only: caps the writer connection's database size (PRAGMA max_page_count) to
   /// simulate a full disk; 0 = no cap.
   int max_page_count = 0;
+  /// Tests only: tracks one take in place of the tracking adapter (TrackTake); empty = the
+  /// adapter. Lets a test check the steps after tracking on known per-frame results.
+  std::function<TakeTrackingSummary(
+      const TakeTrackingInput&, int,
+      const std::function<void(std::vector<session::FrameResult>&&, bool)>&, const JobContext&)>
+      track_take;
 };
 
 struct ProcessReport {

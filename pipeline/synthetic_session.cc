@@ -105,8 +105,8 @@ SyntheticStudy WriteSyntheticStudy(const SyntheticStudyOptions& o) {
   return st;
 }
 
-model::Observations TruthAtRepresentativeFrames(session::SessionStore& s,
-                                                const SyntheticStudy& st) {
+model::Observations TruthAtRepresentativeFrames(session::SessionStore& s, const SyntheticStudy& st,
+                                                bool middle_if_none) {
   const ResultLayout layout = GetResultLayout(s);
   model::Observations obs;
   obs.source_name = "the generator's truth";
@@ -117,14 +117,24 @@ model::Observations TruthAtRepresentativeFrames(session::SessionStore& s,
   std::vector<std::vector<double>> rows_p, rows_m;
   for (size_t i = 0; i < st.items.size(); ++i) {
     const auto item = s.FindItem(st.items[i]);
-    const auto rep = item ? s.GetRepresentative(item->id) : std::nullopt;
-    if (!rep) continue;
-    const auto take = s.GetTake(rep->take_id);
-    if (!take || take->item_id != item->id) continue;
+    if (!item) continue;
+    // The pipeline's representative frame; where it chose none, the middle of the take.
+    const auto rep = s.GetRepresentative(item->id);
+    int frame = -1;
+    if (rep) {
+      const auto take = s.GetTake(rep->take_id);
+      if (take && take->item_id == item->id) frame = rep->frame_index;
+    } else if (!middle_if_none) {
+      continue;
+    } else {
+      for (const session::Take& t : s.Takes())
+        if (t.item_id == item->id && frame < 0) frame = t.frame_count / 2;
+    }
+    if (frame < 0) continue;
     const fs::path dir = st.take_dirs[i];
     std::map<std::string, Eigen::Vector3d> truth;
     for (const synth::TruthPointRow& p : synth::ReadTruthPoints(dir / "truth_points.csv"))
-      if (p.frame == rep->frame_index) truth[p.name] = p.head_mm;
+      if (p.frame == frame) truth[p.name] = p.head_mm;
     std::vector<double> pts(3 * layout.points.size(), NAN), ms(layout.measures.size(), NAN);
     for (size_t p = 0; p < layout.points.size(); ++p)
       if (truth.count(layout.points[p]))
@@ -136,7 +146,7 @@ model::Observations TruthAtRepresentativeFrames(session::SessionStore& s,
     std::map<std::string, size_t> col;
     for (size_t c = 0; c < recs[0].fields.size(); ++c) col[recs[0].fields[c]] = c;
     for (size_t k = 1; k < recs.size(); ++k) {
-      if (std::stoi(recs[k].fields.at(col.at("frame"))) != rep->frame_index) continue;
+      if (std::stoi(recs[k].fields.at(col.at("frame"))) != frame) continue;
       for (size_t m = 0; m < layout.measures.size(); ++m)
         if (col.count(layout.measures[m]))
           ms[m] = std::stod(recs[k].fields.at(col.at(layout.measures[m])));

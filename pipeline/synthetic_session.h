@@ -51,8 +51,10 @@ struct TruthComparison {
 /// The generator's true table at the representative frames the pipeline chose (head frame,
 /// every point and measure): what a perfect tracking would have given. For comparison only;
 /// it is never stored in the session.
+/// With `middle_if_none`, an item without a representative frame gets its take's middle frame.
 model::Observations TruthAtRepresentativeFrames(session::SessionStore& store,
-                                                const SyntheticStudy& study);
+                                                const SyntheticStudy& study,
+                                                bool middle_if_none = false);
 
 TruthComparison CompareWithTruth(session::SessionStore& store, const SyntheticStudy& study);
 

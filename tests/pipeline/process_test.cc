@@ -16,11 +16,17 @@
 
 #include <gtest/gtest.h>
 
+#include "formats/csv.h"
+#include "formats/model_io.h"
+#include "formats/recipe_io.h"
+#include "model/linear_model.h"
 #include "pipeline/assemble.h"
 #include "pipeline/export.h"
 #include "pipeline/synthetic_session.h"
 #include "pipeline/track_take_adapter.h"
+#include "report/tables.h"
 #include "session/store.h"
+#include "synth/ground_truth.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 #include "util/file_hash.h"
@@ -29,6 +35,14 @@ namespace artiface::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
+
+ProcessOptions Opts(int jobs, int batch, int window) {
+  ProcessOptions o;
+  o.jobs = jobs;
+  o.batch_frames = batch;
+  o.window = window;
+  return o;
+}
 
 fs::path Scratch(const std::string& name) {
   const auto p = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "pipeline" / name;
@@ -100,7 +114,7 @@ SyntheticStudy* PipelineTest::study_ = nullptr;
 TEST_F(PipelineTest, ProcessesEveryTakeAndARerunChangesNothing) {
   const fs::path db = CopyDb("rerun");
   int progress_calls = 0;
-  const ProcessReport r1 = ProcessSession(db.string(), {2, 4, 5, 0},
+  const ProcessReport r1 = ProcessSession(db.string(), Opts(2, 4, 5),
                                           JobContext([&](const Progress&) { ++progress_calls; }));
   EXPECT_GT(progress_calls, 0);
   EXPECT_EQ(r1.takes_tracked, 3);
@@ -127,7 +141,7 @@ TEST_F(PipelineTest, ProcessesEveryTakeAndARerunChangesNothing) {
   const Rows before = AllResults(s);
   const int models_before = Count(s, "SELECT COUNT(*) FROM models");
 
-  const ProcessReport r2 = ProcessSession(db.string(), {2, 4, 5, 0});
+  const ProcessReport r2 = ProcessSession(db.string(), Opts(2, 4, 5));
   EXPECT_EQ(r2.takes_tracked, 0);
   EXPECT_EQ(r2.skipped.size(), 4u);  // calibrate, track, propose-frames, models
   EXPECT_TRUE(SameRows(before, AllResults(s)));
@@ -143,14 +157,14 @@ TEST_F(PipelineTest, CancellationStopsAndTheNextRunFinishes) {
         if (p.stage == "track" && p.done >= 8) cancel.Cancel();
       },
       &cancel);
-  EXPECT_THROW(ProcessSession(db.string(), {1, 4, 5, 0}, job), Cancelled);
+  EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5), job), Cancelled);
   {
     session::SessionStore s(db.string());
     const int n = Count(s, "SELECT COUNT(*) FROM frame_results");
     EXPECT_GE(n, 8);
     EXPECT_LT(n, 36);
   }
-  ProcessSession(db.string(), {2, 4, 5, 0});
+  ProcessSession(db.string(), Opts(2, 4, 5));
   session::SessionStore s(db.string());
   EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
 }
@@ -242,7 +256,7 @@ TEST_F(PipelineTest, KilledWithSigkillResumesToTheSameResultsAndAReaderReadsMean
 
 // Expects ProcessSession to throw InputError whose message holds every one of `words`.
 void ExpectInputError(const fs::path& db, const std::vector<std::string>& words,
-                      const ProcessOptions& o = {2, 4, 5, 0}) {
+                      const ProcessOptions& o = Opts(2, 4, 5)) {
   try {
     ProcessSession(db.string(), o);
     ADD_FAILURE() << "no error";
@@ -299,7 +313,7 @@ TEST_F(PipelineTest, CorruptDatabaseIsNamedAndLeftAlone) {
 TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
   const fs::path db = CopyDb("full");
   CancelToken cancel;
-  EXPECT_THROW(ProcessSession(db.string(), {1, 4, 5, 0},
+  EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5),
                               JobContext(
                                   [&](const Progress& p) {
                                     if (p.stage == "track") cancel.Cancel();
@@ -312,7 +326,7 @@ TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
     pages = Count(s, "PRAGMA page_count");
     stored = Count(s, "SELECT COUNT(*) FROM frame_results");
   }
-  ProcessOptions o{1, 4, 5, 0};
+  ProcessOptions o = Opts(1, 4, 5);
   o.max_page_count = pages + 1;  // no room for the next batch of frames
   ExpectInputError(db, {db.string(), "disk is full", "resume"}, o);
   session::SessionStore s(db.string());
@@ -325,8 +339,92 @@ TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
   EXPECT_GE(n, stored);
   EXPECT_LT(n, 36);
   // Room again: it resumes and finishes.
-  ProcessSession(db.string(), {2, 4, 5, 0});
+  ProcessSession(db.string(), Opts(2, 4, 5));
   EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
+}
+
+// A stand-in for a complete tracking (lips included): each frame's true head-frame points
+// and measures from the generator's files beside the take's video. Only to test the steps
+// after tracking; the station never does this.
+TakeTrackingSummary TruthTracking(
+    const TakeTrackingInput& in, int batch,
+    const std::function<void(std::vector<session::FrameResult>&&, bool)>& sink,
+    const JobContext& job) {
+  const fs::path dir = in.video.parent_path();
+  const ResultLayout layout = TrackedResultLayout();
+  std::map<std::string, size_t> index;
+  for (size_t p = 0; p < layout.points.size(); ++p) index[layout.points[p]] = p;
+  std::vector<session::FrameResult> all;
+  for (const synth::TruthPointRow& r : synth::ReadTruthPoints(dir / "truth_points.csv")) {
+    if (static_cast<size_t>(r.frame) >= all.size()) {
+      all.resize(static_cast<size_t>(r.frame) + 1);
+      all.back().frame_index = static_cast<int>(r.frame);
+      all.back().points.assign(3 * layout.points.size(), NAN);
+      all.back().measures.assign(layout.measures.size(), NAN);
+    }
+    if (!index.count(r.name)) continue;
+    for (int a = 0; a < 3; ++a)
+      all[static_cast<size_t>(r.frame)].points[3 * index[r.name] + static_cast<size_t>(a)] =
+          r.head_mm[a];
+  }
+  const auto recs = formats::ParseCsv(ReadFile(dir / "truth_frames.csv"), "truth_frames.csv");
+  std::map<std::string, size_t> col;
+  for (size_t c = 0; c < recs[0].fields.size(); ++c) col[recs[0].fields[c]] = c;
+  for (size_t k = 1; k < recs.size(); ++k) {
+    const auto f = static_cast<size_t>(std::stoi(recs[k].fields[col.at("frame")]));
+    for (size_t m = 0; m < layout.measures.size(); ++m)
+      all.at(f).measures[m] = std::stod(recs[k].fields[col.at(layout.measures[m])]);
+  }
+  TakeTrackingSummary sum;
+  std::vector<session::FrameResult> b;
+  for (size_t f = 0; f < all.size(); ++f) {
+    job.CheckCancelled();
+    b.push_back(all[f]);
+    ++sum.frames;
+    if (static_cast<int>(b.size()) == batch || f + 1 == all.size()) {
+      sink(std::move(b), f + 1 == all.size());
+      b.clear();
+    }
+  }
+  sum.head_frames = sum.jaw_frames = sum.lip_frames = sum.frames;
+  return sum;
+}
+
+TEST(PipelineDownstream, WithACompleteTrackingTheModelsAreThoseOfTheTrueTable) {
+  SyntheticStudyOptions o;
+  o.dir = Scratch("downstream");
+  o.items = {"i", "e", "a", "o", "u", "y", "apa", "iti", "uku", "asa"};
+  o.frames_per_item = 8;
+  o.calibration_frames = 6;
+  o.seed = 5;
+  const SyntheticStudy st = WriteSyntheticStudy(o);
+  ProcessOptions po = Opts(2, 4, 3);
+  po.track_take = TruthTracking;
+  const ProcessReport rep = ProcessSession(st.db.string(), po);
+  EXPECT_TRUE(rep.missing.empty()) << rep.missing.front();
+  session::SessionStore s(st.db.string());
+  const model::Observations truth = TruthAtRepresentativeFrames(s, st);
+  const AssembledTable table = AssembleTable(s);
+  ASSERT_EQ(table.obs.num_observations(), 10);
+  ASSERT_EQ(truth.num_observations(), 10);
+  EXPECT_LT((table.obs.coords - truth.coords).cwiseAbs().maxCoeff(), 1e-12);
+  const TruthComparison cmp = CompareWithTruth(s, st);
+  for (const auto& r : cmp.rows) {
+    EXPECT_EQ(r.missing, 0) << r.name;
+    EXPECT_LT(r.rms, 1e-9) << r.name;
+  }
+  for (const char* name : {"av", "ms"}) {
+    const auto text = s.LatestModel(name);
+    ASSERT_TRUE(text) << name;
+    model::LinearModel want = model::BuildModel(truth, formats::LoadRecipe(name).recipe);
+    want.unit = "mm";
+    EXPECT_EQ(report::ModelReport(formats::ParseModel(*text, name), report::Format::kCsv),
+              report::ModelReport(want, report::Format::kCsv))
+        << name;
+  }
+  const std::string html = FormatSessionReport(s);
+  EXPECT_NE(html.find("<h2>AV model</h2>\n<h3>Table 1</h3>"), std::string::npos);
+  EXPECT_NE(html.find("<svg"), std::string::npos);
 }
 
 TEST(Export, TrcAndMarkersCsvOnAMemoryDatabase) {
