@@ -1,5 +1,6 @@
-// `artiface session ...`: create a session database, add takes, see where it stands, and
-// export its articulation table.
+// `artiface session ...`: create a session database, store its station files, calibration
+// sequence and takes, see where it stands, process it end to end (pipeline/process.h) and
+// export its table, markers (CSV, TRC) and report (HTML).
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -73,7 +74,7 @@ void PrintProcessReport(const pipeline::ProcessReport& r) {
 }  // namespace
 
 void RegisterSessionCommands(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("session", "Session databases: create, add takes, status, export");
+  CLI::App* cmd = app.add_subcommand("session", "Session databases: create, station files, calibration sequence, takes, status, process, export");
   cmd->require_subcommand(1);
 
   {
