@@ -89,7 +89,7 @@ TEST(VocalTract41, LeaveOneSpeakerOutReproducesThePublishedFigures) {
 
 TEST(ModelCli, PlotsWriteNonEmptyPngAndSvg) {
   const fs::path dir = Scratch("plots");
-  RunResult demo = RunArtiface("demo --out " + (dir / "demo").string(), dir);
+  RunResult demo = RunArtiface("demo --planted --out " + (dir / "demo").string(), dir);
   ASSERT_EQ(demo.exit_code, 0) << demo.err;
   EXPECT_THAT(demo.out, HasSubstr("== av model =="));
   EXPECT_THAT(demo.out, HasSubstr("== ms model =="));
@@ -107,7 +107,7 @@ TEST(ModelCli, PlotsWriteNonEmptyPngAndSvg) {
 
 TEST(ModelCli, InvertAndSynthesizeAgree) {
   const fs::path dir = Scratch("invert");
-  ASSERT_EQ(RunArtiface("demo --out " + (dir / "demo").string(), dir).exit_code, 0);
+  ASSERT_EQ(RunArtiface("demo --planted --out " + (dir / "demo").string(), dir).exit_code, 0);
   RunResult syn = RunArtiface("model synthesize " + (dir / "demo" / "av.json").string() + " jaw1=1.5 lip2=-1", dir);
   ASSERT_EQ(syn.exit_code, 0) << syn.err;
   // Turn the synthesised configuration into a one-row table and invert it.
@@ -132,7 +132,7 @@ TEST(ModelCli, InvertAndSynthesizeAgree) {
 
 TEST(ModelCli, CompareAndPredictGroupPrintMachineReadableFigures) {
   const fs::path dir = Scratch("compare");
-  ASSERT_EQ(RunArtiface("demo --out " + (dir / "demo").string(), dir).exit_code, 0);
+  ASSERT_EQ(RunArtiface("demo --planted --out " + (dir / "demo").string(), dir).exit_code, 0);
   const std::string table = (dir / "demo" / "articulation.csv").string();
   RunResult cmp = RunArtiface("model compare --from " + (dir / "demo" / "ms.json").string() + " --to " +
                                   (dir / "demo" / "av.json").string() + " --data " + table + " --format json", dir);

@@ -10,6 +10,8 @@
 #include <fstream>
 #include <map>
 #include <signal.h>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <tuple>
 #include <unistd.h>
@@ -54,15 +56,33 @@ fs::path Scratch(const std::string& name) {
 // One study for the whole suite; each test works on a copy of its database.
 class PipelineTest : public ::testing::Test {
  protected:
+  // Written once and shared by the test processes (ctest runs each test in its own): the
+  // first one writes it under a lock, the others reuse it. Tests only ever copy its database.
   static void SetUpTestSuite() {
-    const fs::path dir = Scratch("study");
-    SyntheticStudyOptions o;
-    o.dir = dir;
-    o.items = {"a", "i", "u"};
-    o.frames_per_item = 12;
-    o.calibration_frames = 6;
-    o.seed = 3;
-    study_ = new SyntheticStudy(WriteSyntheticStudy(o));
+    const fs::path root = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "pipeline";
+    fs::create_directories(root);
+    const fs::path dir = root / "study-3x12";
+    const int lock = open((root / "study.lock").c_str(), O_CREAT | O_RDWR, 0644);
+    ASSERT_GE(lock, 0);
+    flock(lock, LOCK_EX);
+    SyntheticStudy st;
+    st.items = {"a", "i", "u"};
+    st.db = dir / "session.db";
+    for (const auto& it : st.items) st.take_dirs.push_back(dir / "takes" / it);
+    if (!fs::exists(dir / "complete")) {
+      fs::remove_all(dir);
+      SyntheticStudyOptions o;
+      o.dir = dir;
+      o.items = st.items;
+      o.frames_per_item = 12;
+      o.calibration_frames = 6;
+      o.seed = 3;
+      st = WriteSyntheticStudy(o);
+      WriteFileAtomically(dir / "complete", "");
+    }
+    flock(lock, LOCK_UN);
+    close(lock);
+    study_ = new SyntheticStudy(st);
   }
   static void TearDownTestSuite() {
     delete study_;
@@ -425,6 +445,7 @@ TEST(PipelineDownstream, WithACompleteTrackingTheModelsAreThoseOfTheTrueTable) {
   const std::string html = FormatSessionReport(s);
   EXPECT_NE(html.find("<h2>AV model</h2>\n<h3>Table 1</h3>"), std::string::npos);
   EXPECT_NE(html.find("<svg"), std::string::npos);
+  fs::remove_all(o.dir);  // 10 takes of video
 }
 
 TEST(Export, TrcAndMarkersCsvOnAMemoryDatabase) {
