@@ -347,7 +347,7 @@ std::vector<std::string> MissingColumns(const model::Observations& obs) {
     }
     if (nl)
       out.push_back("points " + lips + " (" + std::to_string(nl) +
-                    " lip points): the tracking does not deliver the lips yet");
+                    " lip points): the lips were measured in no representative frame");
     if (!others.empty())
       out.push_back("points " + others + ": never measured in a representative frame");
   }
@@ -359,7 +359,7 @@ std::vector<std::string> MissingColumns(const model::Observations& obs) {
       const std::string& n = obs.measure_names[static_cast<size_t>(m)];
       out.push_back("measure " + n +
                     (n.rfind("Lip", 0) == 0 || n == "ProTop"
-                         ? ": the tracking does not deliver the lips yet"
+                         ? ": the lips were measured in no representative frame"
                          : ": never measured in a representative frame"));
     }
   }
@@ -367,7 +367,7 @@ std::vector<std::string> MissingColumns(const model::Observations& obs) {
 }
 
 // Why a recipe cannot be built from the table: a group or measure it uses has no value at
-// all (e.g. the lips, which the tracking does not deliver yet); empty if it can.
+// all (e.g. the lips, when they were measured in no representative frame); empty if it can.
 std::string MissingForRecipe(const model::Recipe& recipe, const model::Observations& obs) {
   auto point_has_value = [&](int p) {
     for (Eigen::Index i = 0; i < obs.coords.rows(); ++i)

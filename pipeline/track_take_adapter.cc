@@ -13,6 +13,7 @@
 #include "capture/recording.h"
 #include "tracking/geometry.h"
 #include "tracking/layout.h"
+#include "tracking/lips.h"
 #include "tracking/tracker.h"
 #include "util/error.h"
 
@@ -85,6 +86,10 @@ TakeTrackingSummary TrackTake(
   for (size_t p = 0; p < out_layout.points.size(); ++p)
     marker_of_point[p] = layout.IndexOf(out_layout.points[p]);
 
+  const tracking::LipOptions lip_options;
+  tracking::LipResult previous_lips;
+  bool have_previous_lips = false;
+
   capture::RecordingReader reader(in.video);
   reader.Open();
   const auto n = reader.FrameCount();
@@ -132,7 +137,39 @@ TakeTrackingSummary TrackTake(
         missing.push_back("incisor");
       }
     }
-    r.flags = kFlagLipsNotTracked;
+    // The lips (tracking/lips.h) on frames with a head frame: the 30 points, ProTop and
+    // LipHei; LipTop only when the inner contour is seen (closed lips show none).
+    std::string lips_state = "no head frame";
+    bool lips_ok = false;
+    if (g.head_valid) {
+      tracking::LipResult lr =
+          tracking::MeasureLips(frame.image, cal.cameras, regions, g.world_from_head, lip_options,
+                                have_previous_lips ? &previous_lips : nullptr);
+      have_previous_lips = lr.status == tracking::LipStatus::kOk;
+      if (lr.status == tracking::LipStatus::kOk) {
+        lips_ok = true;
+        ++sum.lip_frames;
+        for (int i = 0; i < kLipPoints; ++i) {
+          for (int k = 0; k < 3; ++k) {
+            r.points[3 * static_cast<size_t>(1 + i) + static_cast<size_t>(k)] =
+                lr.points_head[static_cast<size_t>(i)][k];
+          }
+        }
+        r.measures[2] = lr.pro_top;
+        r.measures[3] = lr.lip_hei;
+        if (lr.inner_observed) {
+          r.measures[4] = lr.lip_top;
+          lips_state = "measured";
+        } else {
+          lips_state = "closed: inner contour not seen, LipTop not measured";
+          missing.push_back("LipTop");
+        }
+        previous_lips = std::move(lr);
+      } else {
+        lips_state = std::string(tracking::LipStatusName(lr.status)) + ": " + lr.message;
+      }
+    }
+    r.flags = lips_ok ? std::int64_t{0} : std::int64_t{kFlagLipsNotTracked};
     if (!g.head_valid) r.flags |= kFlagUnusable;
     if (marker_missing) r.flags |= kFlagMarkerMissing;
     const tracking::FrameQuality& q = tf.quality;
@@ -150,8 +187,17 @@ TakeTrackingSummary TrackTake(
                          {"head_valid", q.head_valid},
                          {"jaw_valid", q.jaw_valid},
                          {"cold", q.cold},
-                         {"lips", "not tracked"},
+                         {"lips", lips_state},
                          {"missing_points", missing}};
+    if (g.head_valid) {
+      const calib::Rigid3& h = g.world_from_head;
+      nlohmann::json rot = nlohmann::json::array(), tr = nlohmann::json::array();
+      for (int i = 0; i < 3; ++i) {
+        for (int j = 0; j < 3; ++j) rot.push_back(h.rotation(i, j));
+        tr.push_back(h.translation[i]);
+      }
+      qj["world_from_head"] = {{"rotation", rot}, {"translation_mm", tr}};
+    }
     // Each marker without a 3D position and why, per view (front, profile).
     nlohmann::json lost = nlohmann::json::object();
     for (size_t m = 0; m < tf.flags.size(); ++m) {

@@ -1,8 +1,8 @@
 // The one place where the pipeline calls the tracking. It turns one take's video, the
 // session's calibration, rig, bead layout and the take's initial labelling into per-frame
 // results in the session's result layout. Everything the tracking does not deliver yet is
-// stored as missing (NaN) and flagged, never filled in. When the tracking grows a per-take
-// function (and the lips), only this file and its .cc change.
+// stored as missing (NaN) and flagged, never filled in. Markers come from tracking::Tracker,
+// the lips from tracking::MeasureLips on every frame with a head frame.
 #pragma once
 
 #include <cstdint>
@@ -19,7 +19,7 @@ namespace artiface::pipeline {
 
 /// More bits of FrameResult::flags (docs/session.md), beside kFlagMarkerMissing/kFlagUnusable.
 enum TrackingFlags : std::int64_t {
-  kFlagLipsNotTracked = 4,  ///< lip points and ProTop, LipHei, LipTop not measured (NaN)
+  kFlagLipsNotTracked = 4,  ///< the lips not measured: lip points, ProTop, LipHei, LipTop NaN
 };
 
 /// The layout of every result this adapter writes: incisor, lip01..lip30, skin01..skin32
@@ -40,7 +40,7 @@ struct TakeTrackingSummary {
   int frames = 0;
   int head_frames = 0;  ///< frames with a head frame (points and jaw measured)
   int jaw_frames = 0;   ///< frames with JawHei and JawAdv
-  int lip_frames = 0;   ///< frames with the lips measured (0 until tracking has lips)
+  int lip_frames = 0;   ///< frames with the lips measured
   double seconds_decoding = 0, seconds_tracking = 0;
 };
 

@@ -6,11 +6,11 @@
 
 #include <cmath>
 #include <cstring>
+#include <fcntl.h>
 #include <filesystem>
 #include <fstream>
 #include <map>
 #include <signal.h>
-#include <fcntl.h>
 #include <sys/file.h>
 #include <sys/wait.h>
 #include <tuple>
@@ -145,19 +145,27 @@ TEST_F(PipelineTest, ProcessesEveryTakeAndARerunChangesNothing) {
   EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 1);
   for (const char* step : {"calibrate", "propose-frames", "models"})
     EXPECT_TRUE(s.StepDone(step)) << step;
-  // What the tracking does not deliver is missing, never filled in: lips and lip measures.
+  // What the tracking does not deliver is missing, never filled in: a frame flagged
+  // "lips not tracked" has no lip point and no lip measure; any other frame has them all
+  // (LipTop may be missing alone: closed lips show no inner contour).
+  int with_lips = 0, without_lips = 0;
   for (const auto& t : s.Takes())
     for (const auto& res : s.Results(t.id)) {
       ASSERT_EQ(res.points.size(), 3 * TrackedResultLayout().points.size());
-      EXPECT_TRUE(res.flags & kFlagLipsNotTracked);
-      for (size_t k = 3; k < 3 * 31; ++k) EXPECT_TRUE(std::isnan(res.points[k]));  // lip01..lip30
-      for (size_t m = 2; m < 5; ++m)
-        EXPECT_TRUE(std::isnan(res.measures[m]));  // ProTop LipHei LipTop
+      const bool no_lips = (res.flags & kFlagLipsNotTracked) != 0;
+      (no_lips ? without_lips : with_lips)++;
+      for (size_t k = 3; k < 3 * 31; ++k) {
+        EXPECT_EQ(std::isnan(res.points[k]), no_lips) << "take " << t.id << " point " << k;
+      }
+      for (size_t m = 2; m < 4; ++m) {
+        EXPECT_EQ(std::isnan(res.measures[m]), no_lips) << "take " << t.id;  // ProTop LipHei
+      }
+      if (no_lips) {
+        EXPECT_TRUE(std::isnan(res.measures[4]));
+      }
     }
-  bool lips_reported = false;
-  for (const auto& m : r1.missing)
-    lips_reported = lips_reported || m.find("lips") != std::string::npos;
-  EXPECT_TRUE(lips_reported);
+  EXPECT_GT(with_lips, 0);
+  std::printf("frames with lips %d, without %d\n", with_lips, without_lips);
   const Rows before = AllResults(s);
   const int models_before = Count(s, "SELECT COUNT(*) FROM models");
 
