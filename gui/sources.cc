@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <filesystem>
 
+#include "capture/devices.h"
 #include "capture/image_sequence_source.h"
 #include "capture/recording.h"
 #include "capture/video_file_source.h"
@@ -18,14 +19,13 @@ std::vector<SourceEntry> ListSources() {
   std::vector<SourceEntry> out;
   out.push_back({"synthetic", "Synthetic camera (the synthetic face scene)", true, ""});
   out.push_back({"file:", "File: a recording (.afv), a video or an image folder", true, ""});
-  std::error_code ec;
-  std::vector<std::string> devices;
-  for (const auto& e : fs::directory_iterator("/dev", ec))
-    if (e.path().filename().string().rfind("video", 0) == 0) devices.push_back(e.path().string());
-  std::sort(devices.begin(), devices.end());
-  for (const auto& d : devices)
-    out.push_back({"v4l2:" + d, "V4L2 camera " + d, false,
-                   "the live camera backends are not in this build yet"});
+  const capture::DeviceListing listing = capture::ListDevices();
+  for (const auto& d : listing.devices) {
+    if (d.backend == "synthetic") continue;  // the first entry
+    out.push_back({d.spec,
+                   d.backend + ": " + d.name + (d.details.empty() ? "" : " (" + d.details + ")"),
+                   true, ""});
+  }
   return out;
 }
 
@@ -62,10 +62,13 @@ std::unique_ptr<capture::FrameSource> OpenSource(const std::string& spec,
     src->Open();
     return src;
   }
-  for (const char* prefix : {"v4l2:", "libcamera:", "gige:"})
-    if (spec.rfind(prefix, 0) == 0)
-      throw capture::CaptureError("source '" + spec +
-                                  "': the live camera backends are not in this build yet");
+  for (const char* prefix : {"v4l2:", "libcamera:", "gige:"}) {
+    if (spec.rfind(prefix, 0) == 0) {
+      auto src = capture::OpenSource(spec);
+      src->Open();
+      return src;
+    }
+  }
   throw capture::CaptureError(
       "source '" + spec +
       "': unknown; use synthetic, file:PATH, v4l2:/dev/videoN, libcamera:ID or gige:ADDRESS");

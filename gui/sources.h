@@ -1,9 +1,8 @@
-// The frame sources the Record page can open, behind one small pair of functions so that the
-// live camera backends (capture/devices.h, when it lands) replace them in one place.
-// Spec strings: "synthetic" (the synthetic scene as a live camera), "file:PATH" (a .afv
-// recording, a folder of images or any video file FFmpeg reads); "v4l2:/dev/videoN",
-// "libcamera:ID" and "gige:ADDRESS" are refused with a message until the capture backends
-// are merged.
+// The frame sources the Record page can open. Spec strings: "synthetic" (the synthetic scene
+// as a live camera, with the page's frame rate and drop options), "file:PATH" (a .afv
+// recording, a folder of images or any video file FFmpeg reads), and the cameras the
+// capture backends list (capture/devices.h: "v4l2:/dev/videoN", "libcamera:ID",
+// "gige:ADDRESS"), opened through capture::OpenSource.
 #pragma once
 
 #include <memory>
@@ -21,8 +20,8 @@ struct SourceEntry {
   std::string why_not;  // when not available
 };
 
-/// The sources there are: the synthetic camera, a file, and every camera device found
-/// (listed, and marked unavailable while the live backends are not in this build).
+/// The sources there are: the synthetic camera, a file, and every camera the capture
+/// backends find (capture::ListDevices).
 std::vector<SourceEntry> ListSources();
 
 struct SourceOptions {

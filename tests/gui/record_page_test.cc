@@ -129,8 +129,9 @@ class RecordPageTest : public QObject {
     RecordPage page;
     QString err = page.StartSource("file:/nonexistent/take.afv");
     QVERIFY2(err.contains("/nonexistent/take.afv"), qPrintable(err));
+    // A camera that is not there: the V4L2 backend names the device and why.
     err = page.StartSource("v4l2:/dev/video9");
-    QVERIFY2(err.contains("v4l2:/dev/video9"), qPrintable(err));
+    QVERIFY2(err.contains("/dev/video9") && err.contains("cannot open"), qPrintable(err));
     err = page.StartSource("nonsense");
     QVERIFY2(err.contains("unknown"), qPrintable(err));
     QVERIFY(page.StartRecording().contains("session"));
