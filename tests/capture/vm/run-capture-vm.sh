@@ -86,6 +86,12 @@ S=$(arg artiface.script); B=$(arg artiface.build); O=$(arg artiface.out)
 mount -t 9p -o trans=virtio,version=9p2000.L,ro,cache=loose,msize=524288 hostroot /newroot
 mount -t proc proc /newroot/proc; mount -t sysfs sys /newroot/sys; mount -t devtmpfs dev /newroot/dev
 mount -t tmpfs tmp /newroot/tmp; mount -t tmpfs run /newroot/run
+# Host folders under /tmp (a clone or build tree there) are hidden by the tmpfs: each comes
+# as its own read-only share, mounted back at its place.
+for s in $(arg artiface.tmpshares | sed 's/,/ /g'); do
+  mkdir -p /newroot${s#*:}
+  mount -t 9p -o trans=virtio,version=9p2000.L,ro,cache=loose,msize=524288 ${s%%:*} /newroot${s#*:}
+done
 mount -t 9p -o trans=virtio,version=9p2000.L,msize=524288 out /newroot$O
 chroot /newroot /usr/bin/env -i PATH=/usr/sbin:/usr/bin:/sbin:/bin HOME=/tmp \
   BUILD=$B OUT=$O KROOT=$(arg artiface.kroot) /bin/sh $S
@@ -99,10 +105,23 @@ say "initramfs built"
 # 4. Boot (software emulation: KVM is not usable on these hosts). QEMU's exit code says
 # nothing about the tests: the guest writes its verdict to $OUT/result.
 rm -f $OUT/result $OUT/*.afv $OUT/*.csv
+# The guest mounts a tmpfs over /tmp; the folders of /tmp this run needs are shared apart.
+TMPSHARES="" TMPDEVS=""
+n=0
+for d in "$HERE" "$BUILD"; do
+  case "$d" in
+    /tmp/?*)
+      top=/tmp/$(printf '%s' "${d#/tmp/}" | cut -d/ -f1)
+      case ",$TMPSHARES," in *":$top,"*) continue ;; esac
+      TMPSHARES="${TMPSHARES:+$TMPSHARES,}tmp$n:$top"
+      TMPDEVS="$TMPDEVS -virtfs local,path=$top,mount_tag=tmp$n,security_model=none,readonly=on,multidevs=remap"
+      n=$((n + 1)) ;;
+  esac
+done
 timeout ${VM_TIMEOUT:-900} qemu-system-x86_64 -accel tcg -cpu max -m 2048 -smp 2 -nographic \
   -no-reboot -nic none -kernel $W/kroot/boot/vmlinuz-$KVER -initrd $W/initrd.gz \
-  -append "console=ttyS0 quiet loglevel=3 panic=-1 artiface.script=$HERE/guest-tests.sh artiface.build=$BUILD artiface.out=$OUT artiface.kroot=$W/kroot" \
-  -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap \
+  -append "console=ttyS0 quiet loglevel=3 panic=-1 artiface.script=$HERE/guest-tests.sh artiface.build=$BUILD artiface.out=$OUT artiface.kroot=$W/kroot artiface.tmpshares=$TMPSHARES" \
+  -virtfs local,path=/,mount_tag=hostroot,security_model=none,readonly=on,multidevs=remap $TMPDEVS \
   -virtfs local,path=$OUT,mount_tag=out,security_model=none,multidevs=remap \
   > $OUT/console.log 2>&1 || true
 grep -E '^\[guest|^\[ +(OK|FAILED|SKIPPED|PASSED) |^\[==========\]|^vivid |^FAIL|^recording|frames read|^  ' $OUT/console.log | tr -d '\r' || true
