@@ -105,16 +105,23 @@ AssembledTable AssembleTable(session::SessionStore& store) {
     rows_p.push_back(r->points);
     rows_m.push_back(r->measures);
   }
-  const auto n = static_cast<Eigen::Index>(rows_p.size());
+  FillObservationRows(layout, rows_p, rows_m, obs);
+  return out;
+}
+
+void FillObservationRows(const ResultLayout& layout,
+                         const std::vector<std::vector<double>>& point_rows,
+                         const std::vector<std::vector<double>>& measure_rows,
+                         model::Observations& obs) {
+  const auto n = static_cast<Eigen::Index>(point_rows.size());
   obs.coords.resize(n, static_cast<Eigen::Index>(3 * layout.points.size()));
   obs.measures.resize(n, static_cast<Eigen::Index>(layout.measures.size()));
   for (Eigen::Index i = 0; i < n; ++i) {
     for (Eigen::Index c = 0; c < obs.coords.cols(); ++c)
-      obs.coords(i, c) = rows_p[static_cast<size_t>(i)][static_cast<size_t>(c)];
+      obs.coords(i, c) = point_rows[static_cast<size_t>(i)][static_cast<size_t>(c)];
     for (Eigen::Index c = 0; c < obs.measures.cols(); ++c)
-      obs.measures(i, c) = rows_m[static_cast<size_t>(i)][static_cast<size_t>(c)];
+      obs.measures(i, c) = measure_rows[static_cast<size_t>(i)][static_cast<size_t>(c)];
   }
-  return out;
 }
 
 }  // namespace artiface::pipeline

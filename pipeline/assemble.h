@@ -41,4 +41,11 @@ struct AssembledTable {
 /// Gathers the representative frame of each item (id and label: the item's code).
 AssembledTable AssembleTable(session::SessionStore& store);
 
+/// Fills `obs.coords` and `obs.measures` from one row of points (3 per point of `layout`)
+/// and one row of measures per observation.
+void FillObservationRows(const ResultLayout& layout,
+                         const std::vector<std::vector<double>>& point_rows,
+                         const std::vector<std::vector<double>>& measure_rows,
+                         model::Observations& obs);
+
 }  // namespace artiface::pipeline

@@ -156,15 +156,7 @@ model::Observations TruthAtRepresentativeFrames(session::SessionStore& s, const 
     rows_p.push_back(pts);
     rows_m.push_back(ms);
   }
-  const auto n = static_cast<Eigen::Index>(rows_p.size());
-  obs.coords.resize(n, static_cast<Eigen::Index>(3 * layout.points.size()));
-  obs.measures.resize(n, static_cast<Eigen::Index>(layout.measures.size()));
-  for (Eigen::Index i = 0; i < n; ++i) {
-    for (Eigen::Index c = 0; c < obs.coords.cols(); ++c)
-      obs.coords(i, c) = rows_p[static_cast<size_t>(i)][static_cast<size_t>(c)];
-    for (Eigen::Index c = 0; c < obs.measures.cols(); ++c)
-      obs.measures(i, c) = rows_m[static_cast<size_t>(i)][static_cast<size_t>(c)];
-  }
+  FillObservationRows(layout, rows_p, rows_m, obs);
   return obs;
 }
 
