@@ -9,6 +9,7 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
+#include "bench/frame_copy.h"
 #include "calib/view_camera.h"
 #include "synth/articulation.h"
 #include "synth/scene.h"
@@ -17,17 +18,7 @@
 namespace artiface::tracking {
 namespace {
 
-double MemcpyFrameSeconds() {
-  std::vector<uint8_t> a(1280 * 720 * 3, 7), b(a.size());
-  const auto t0 = std::chrono::steady_clock::now();
-  constexpr int kReps = 200;
-  for (int i = 0; i < kReps; ++i) {
-    a[static_cast<size_t>(i)] = static_cast<uint8_t>(i);
-    std::memcpy(b.data(), a.data(), a.size());
-    benchmark::DoNotOptimize(b.data());
-  }
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
-}
+using bench::MemcpyFrameSeconds;
 
 struct Fixture {
   synth::SceneRenderer scene{synth::DefaultRig(), synth::DefaultBeadLayout(),

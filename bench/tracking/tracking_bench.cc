@@ -11,6 +11,7 @@
 #include <benchmark/benchmark.h>
 #include <opencv2/core.hpp>
 
+#include "bench/frame_copy.h"
 #include "calib/view_camera.h"
 #include "synth/articulation.h"
 #include "synth/scene.h"
@@ -20,17 +21,7 @@
 namespace artiface::tracking {
 namespace {
 
-double MemcpyFrameSeconds() {
-  std::vector<uint8_t> a(1280 * 720 * 3, 7), b(a.size());
-  const auto t0 = std::chrono::steady_clock::now();
-  constexpr int kReps = 200;
-  for (int i = 0; i < kReps; ++i) {
-    a[static_cast<size_t>(i)] = static_cast<uint8_t>(i);
-    std::memcpy(b.data(), a.data(), a.size());
-    benchmark::DoNotOptimize(b.data());
-  }
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
-}
+using bench::MemcpyFrameSeconds;
 
 struct Fixture {
   synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
@@ -51,7 +42,8 @@ struct Fixture {
       const int i = layout.IndexOf(p.name);
       if (i < 0) continue;
       for (int v = 0; v < 2; ++v)
-        if (p.visible[v]) clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
+        if (p.visible[v])
+          clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
     }
   }
   Tracker MakeTracker(TrackerOptions options = {}) const {
@@ -139,17 +131,20 @@ void BeadBench(benchmark::State& state, Measure measure, bool shaded = false) {
     benchmark::DoNotOptimize(measure(fx.frames[0], priors[i % priors.size()]));
     ++i;
   }
-  state.counters["beads_per_s"] = benchmark::Counter(static_cast<double>(i), benchmark::Counter::kIsRate);
+  state.counters["beads_per_s"] =
+      benchmark::Counter(static_cast<double>(i), benchmark::Counter::kIsRate);
 }
 
 void BM_BeadSilhouetteFit(benchmark::State& state) {
-  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return MeasureBead(m, p).centre_px; },
-            state.range(0) != 0);
+  BeadBench(
+      state, [](const cv::Mat& m, const BeadPrior& p) { return MeasureBead(m, p).centre_px; },
+      state.range(0) != 0);
 }
 BENCHMARK(BM_BeadSilhouetteFit)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_BeadThresholdMoments(benchmark::State& state) {
-  BeadBench(state, [](const cv::Mat& m, const BeadPrior& p) { return ThresholdMomentsCentroid(m, p); });
+  BeadBench(state,
+            [](const cv::Mat& m, const BeadPrior& p) { return ThresholdMomentsCentroid(m, p); });
 }
 BENCHMARK(BM_BeadThresholdMoments)->Unit(benchmark::kMicrosecond);
 

@@ -1,0 +1,27 @@
+// The baseline most benchmarks print their figures against: copying one 1280x720 BGR frame
+// (the memory-bandwidth limit of touching a frame once), measured in the same run.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <cstring>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+namespace artiface::bench {
+
+/// Seconds to memcpy one 1280x720x3 frame, averaged over 200 copies.
+inline double MemcpyFrameSeconds() {
+  std::vector<uint8_t> a(1280 * 720 * 3, 7), b(a.size());
+  const auto t0 = std::chrono::steady_clock::now();
+  constexpr int kReps = 200;
+  for (int i = 0; i < kReps; ++i) {
+    a[static_cast<size_t>(i)] = static_cast<uint8_t>(i);
+    std::memcpy(b.data(), a.data(), a.size());
+    benchmark::DoNotOptimize(b.data());
+  }
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
+}
+
+}  // namespace artiface::bench
