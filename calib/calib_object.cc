@@ -142,6 +142,24 @@ CalibObject ParseCalibObject(const std::string& text, const std::filesystem::pat
       }
       point_line[id] = line_no;
       obj.points_mm[id] = Eigen::Vector3d(x, y, z);
+    } else if (key == "normal") {
+      int id = 0;
+      Eigen::Vector3d n;
+      if (!(ls >> id >> n.x() >> n.y() >> n.z())) {
+        FailAt(source, line_no, "expected 'normal <point_id> <nx> <ny> <nz>'");
+      }
+      rest_must_be_empty();
+      if (!point_line.count(id)) {
+        FailAt(source, line_no,
+               "normal of point " + std::to_string(id) + ", which is not defined above");
+      }
+      if (!n.allFinite() || n.norm() < 1e-9) {
+        FailAt(source, line_no, "normal of point " + std::to_string(id) + ": not a direction");
+      }
+      if (obj.normals.count(id)) {
+        FailAt(source, line_no, "second normal for point " + std::to_string(id));
+      }
+      obj.normals[id] = n.normalized();
     } else if (key == "marker") {
       ObjectMarker m;
       if (!(ls >> m.marker_id >> m.corner_point_ids[0] >> m.corner_point_ids[1] >>
@@ -183,6 +201,9 @@ CalibObject ParseCalibObject(const std::string& text, const std::filesystem::pat
   } else if (!obj.markers.empty()) {
     throw InputError(file + ": 'marker' lines need 'detection aruco <DICT>'");
   }
+  if (obj.detection == DetectionKind::kAruco && !obj.normals.empty()) {
+    throw InputError(file + ": 'normal' lines are for plain dots ('detection dots')");
+  }
   if (obj.detection == DetectionKind::kDots && obj.dot_diameter_mm <= 0) {
     throw InputError(file + ": a dots object needs 'dot_diameter_mm <d>'");
   }
@@ -207,6 +228,10 @@ std::string CalibObjectToText(const CalibObject& object) {
   out << "# point <id> <x_mm> <y_mm> <z_mm>\n";
   for (const auto& [id, p] : object.points_mm) {
     out << "point " << id << " " << p.x() << " " << p.y() << " " << p.z() << "\n";
+  }
+  if (!object.normals.empty()) out << "# normal <point_id> <nx> <ny> <nz>\n";
+  for (const auto& [id, n] : object.normals) {
+    out << "normal " << id << " " << n.x() << " " << n.y() << " " << n.z() << "\n";
   }
   if (!object.markers.empty()) {
     out << "# marker <marker_id> <corner point ids: top-left top-right bottom-right "

@@ -34,6 +34,9 @@ struct CalibObject {
   double dot_diameter_mm = 0;
   /// Point id -> coordinates in the object's frame, mm.
   std::map<int, Eigen::Vector3d> points_mm;
+  /// For kDots, optional: the surface normal at a dot (object frame, unit length), used by the
+  /// second detection pass to predict the dot's oblique image (see calib/dot_model.h).
+  std::map<int, Eigen::Vector3d> normals;
   std::vector<ObjectMarker> markers;
 
   /// The coordinates of a point; InputError if the id is not in the object.

@@ -71,7 +71,7 @@ CalibrateJobResult RunCalibrateJob(const CalibrateJob& job, std::ostream& log) {
     if (out.frames_read == 0) throw InputError(job.video.string() + ": no frames");
   }
   log << "detected the object in " << out.frames_read << " frames\n";
-  const std::vector<FrameObservations> frames = detector.Finish();
+  detector.Finish();  // throws if a view has no frame with 6 points
   for (View v : {View::kFront, View::kProfile}) {
     const std::vector<int> missing = detector.MarkersNeverFound(v);
     if (object.detection == DetectionKind::kAruco && !missing.empty()) {
@@ -80,15 +80,11 @@ CalibrateJobResult RunCalibrateJob(const CalibrateJob& job, std::ostream& log) {
       log << "\n";
     }
   }
-  out.calibration = Calibrate(object, rig.rig.camera, frames, job.options);
-  std::vector<FrameObservations> used_frames = frames;
-  if (object.detection == DetectionKind::kAruco) {
-    // Second pass: marker edges fitted as straight lines in the undistorted image.
-    detector.RedetectWithLens(out.calibration.camera);
-    used_frames = detector.Finish();
-    out.calibration = Calibrate(object, rig.rig.camera, used_frames, job.options);
-    log << "second detection pass with the calibrated lens\n";
-  }
+  std::vector<FrameObservations> used_frames;
+  out.calibration = CalibrateSequence(detector, object, rig.rig.camera, job.options, &used_frames,
+                                      [&](const std::string& what) {
+                                        if (what != "calibrate") log << what << "\n";
+                                      });
   const std::vector<FrameObservations>& final_frames = used_frames;
   out.baseline = RunOpenCvBaseline(object, final_frames, out.calibration, rig.rig.camera);
   log << SummaryText(out.calibration);

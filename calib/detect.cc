@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "calib/dlt.h"
+#include "calib/dot_model.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
 
@@ -532,6 +533,60 @@ void SequenceDetector::RedetectWithLens(const Intrinsics& lens) {
     rejected_.insert(rejected_.end(), d.rejected.begin(), d.rejected.end());
     frames_.push_back(std::move(d.observations));
   }
+}
+
+int SequenceDetector::CorrectDotsWithModel(const CalibrationResult& calibration) {
+  if (object_.detection != DetectionKind::kDots) return 0;
+  if (first_pass_.empty()) first_pass_ = frames_;
+  frames_ = first_pass_;
+  const ModelFit& fit = calibration.Used();
+  std::map<int, size_t> pose_of;
+  for (size_t i = 0; i < fit.frame_indices.size(); ++i) pose_of[fit.frame_indices[i]] = i;
+  const std::map<int, Eigen::Vector3d> normals = DotNormals(object_);
+  const double radius = 0.5 * object_.dot_diameter_mm;
+  int corrected = 0;
+  for (FrameObservations& f : frames_) {
+    auto pose = pose_of.find(f.frame_index);
+    if (pose == pose_of.end()) continue;
+    const Rigid3& cam_from_object = fit.cam_from_object[pose->second];
+    for (int v = 0; v < 2; ++v) {
+      for (PointObservation& o : f.views[v]) {
+        const Eigen::Vector3d centre = cam_from_object * object_.Point(o.point_id);
+        auto n = normals.find(o.point_id);
+        const Eigen::Vector3d normal = n == normals.end()
+                                           ? Eigen::Vector3d::Zero()  // facing the camera
+                                           : Eigen::Vector3d(cam_from_object.rotation * n->second);
+        const auto bias = DotCentroidBias(fit.cameras[v], centre, normal, radius);
+        if (!bias) continue;
+        o.pixel_px -= *bias;
+        ++corrected;
+      }
+    }
+  }
+  return corrected;
+}
+
+CalibrationResult CalibrateSequence(SequenceDetector& detector, const CalibObject& object,
+                                    const Intrinsics& sensor, const CalibrationOptions& options,
+                                    std::vector<FrameObservations>* frames_used,
+                                    const std::function<void(const std::string&)>& stage) {
+  auto tell = [&](const std::string& what) {
+    if (stage) stage(what);
+  };
+  tell("calibrate");
+  CalibrationResult result = Calibrate(object, sensor, detector.Finish(), options);
+  if (object.detection == DetectionKind::kAruco) {
+    tell("second pass: markers detected again with the calibrated lens");
+    detector.RedetectWithLens(result.camera);
+  } else {
+    const int n = detector.CorrectDotsWithModel(result);
+    tell("second pass: " + std::to_string(n) +
+         " dot centroids corrected by their predicted images");
+  }
+  std::vector<FrameObservations> frames = detector.Finish();
+  result = Calibrate(object, sensor, frames, options);
+  if (frames_used) *frames_used = std::move(frames);
+  return result;
 }
 
 std::vector<int> SequenceDetector::MarkersNeverFound(View view) const {

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -95,18 +96,36 @@ class SequenceDetector {
   /// in the distorted image, where they bend slightly). Keeps the frames in memory (one
   /// grey image per frame). No effect for plain dots.
   void RedetectWithLens(const Intrinsics& lens);
+  /// Plain dots: the second pass. Each dot's centroid, in the frames the calibration used, is
+  /// corrected by the bias of the centroid of its predicted image (DotCentroidBias, through
+  /// the calibration's model and the object's pose in that frame); frames the calibration
+  /// did not use are left as detected. Starts from the first pass's centroids each time.
+  /// Returns the number of observations corrected. No effect for coded objects.
+  int CorrectDotsWithModel(const CalibrationResult& calibration);
 
  private:
   MirrorRig rig_;
   CalibObject object_;
   std::vector<Seed> seeds_;
   std::vector<FrameObservations> frames_;
+  std::vector<FrameObservations> first_pass_;  // dots: the centroids as detected
   std::vector<std::pair<int, cv::Mat>> images_;  // coded objects: for RedetectWithLens
   std::vector<RejectedPoint> rejected_;
   std::array<std::vector<int>, 2> markers_seen_;
   std::array<std::optional<Eigen::Matrix<double, 3, 4>>, 2> previous_;
   int frames_added_ = 0;
 };
+
+/// Calibrates from a detected sequence in two passes, as `artiface calibrate` and the
+/// application do: both models from the first detection, then the object's second pass
+/// (coded: RedetectWithLens with the calibrated lens; dots: CorrectDotsWithModel) and both
+/// models again. `frames_used` (optional) receives the final observations; `stage`
+/// (optional) is told what each step is, before it starts ("calibrate", "second pass: ...").
+CalibrationResult CalibrateSequence(SequenceDetector& detector, const CalibObject& object,
+                                    const Intrinsics& sensor,
+                                    const CalibrationOptions& options = {},
+                                    std::vector<FrameObservations>* frames_used = nullptr,
+                                    const std::function<void(const std::string&)>& stage = {});
 
 /// Intensity-weighted centroid of the dark blob nearest `guess` in a window of half-size
 /// `radius_px`; nothing if no isolated blob is found (touching the window's edge, or of

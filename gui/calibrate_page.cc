@@ -265,16 +265,11 @@ void CalibratePage::Run() {
         ++out.frames_read;
         ctx.Report("detect", i + 1, n, "frame " + std::to_string(i));
       }
-      ctx.Report("calibrate", 0, 1, "fitting both models");
-      out.frames = detector.Finish();
-      calib::CalibrationResult r = calib::Calibrate(object, rig.rig.camera, out.frames);
-      ctx.CheckCancelled();
-      if (object.detection == calib::DetectionKind::kAruco) {
-        ctx.Report("calibrate", 0, 1, "second detection pass with the calibrated lens");
-        detector.RedetectWithLens(r.camera);
-        out.frames = detector.Finish();
-        r = calib::Calibrate(object, rig.rig.camera, out.frames);
-      }
+      calib::CalibrationResult r = calib::CalibrateSequence(
+          detector, object, rig.rig.camera, {}, &out.frames, [&](const std::string& what) {
+            ctx.CheckCancelled();
+            ctx.Report("calibrate", 0, 1, what == "calibrate" ? "fitting both models" : what);
+          });
       out.rejected = detector.rejected();
       for (int v = 0; v < 2; ++v)
         out.never_found[static_cast<size_t>(v)] =

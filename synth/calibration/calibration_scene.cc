@@ -89,6 +89,7 @@ calib::CalibObject BuildObject(const CalibrationSceneOptions& o) {
           const double a = o.box_side_mm * (i + 0.5) / n, b = o.box_side_mm * (j + 0.5) / n;
           obj.points_mm[100 * fi + j * n + i] =
               faces[fi].origin + a * faces[fi].u + b * faces[fi].v;
+          obj.normals[100 * fi + j * n + i] = faces[fi].normal;
         }
       }
     }

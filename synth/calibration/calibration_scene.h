@@ -1,7 +1,7 @@
 // The synthetic calibration sequence: a known non-planar calibration object (three faces of
 // a box) moved through the face volume and seen in both views of the mirror-stereo station,
 // rendered at the sensor's resolution by exact ray casting (lens distortion and the mirror
-// included, edge pixels integrated over a Fibonacci lattice of 89 samples), with Gaussian sensor
+// included, edge pixels integrated over a Fibonacci lattice of 610 samples), with Gaussian sensor
 // noise. Two kinds of object: coded (ArUco markers of OpenCV's dictionary on the three faces) and
 // plain dots. The ground truth (the rig, the object, its pose per frame and the exact 2D projection
 // of every visible point) is written beside the images.
@@ -38,8 +38,9 @@ struct CalibrationSceneOptions {
   int dots_per_edge = 5;
   double dot_diameter_mm = 2;
   /// Supersampling: pixels that straddle an edge are integrated (box filter) over a
-  /// Fibonacci lattice of at least n^2 samples (n = 8: 89 samples).
-  int supersampling = 8;
+  /// Fibonacci lattice of at least n^2 samples (n = 24: 610 samples; see docs/calibration.md
+  /// for why fewer are not enough).
+  int supersampling = 24;
   /// Seeds written for the dots object: this many per view per frame, perturbed by up to
   /// seed_error_px (as clicked by hand).
   int seeds_per_view = 8;

@@ -5,6 +5,8 @@ artiface_add_test(NAME calib/calibrate SRCS calibrate_test.cc LINK Artiface::cal
 if(TARGET artiface_synth_calibration)
   artiface_add_test(NAME calib/images SRCS images_test.cc
     LINK Artiface::calib Artiface::synth_calibration)
+  artiface_add_test(NAME calib/dot_model SRCS dot_model_test.cc
+    LINK Artiface::calib Artiface::synth_calibration)
   artiface_add_test(NAME calib/synth_calibration_scene
     SRCS ${PROJECT_SOURCE_DIR}/tests/synth/calibration_scene_test.cc
     LINK Artiface::calib Artiface::synth_calibration)

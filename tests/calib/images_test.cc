@@ -37,7 +37,36 @@ struct RenderedRun {
   std::vector<RejectedPoint> rejected;
   CalibrationResult result;
   cv::Mat first_frame;
+  /// Dots: RMS distance of the noise-free detection to the truth per view, before and after
+  /// the second pass (the centroids' deterministic bias).
+  std::array<double, 2> dots_bias_first_px{}, dots_bias_second_px{};
 };
+
+std::array<double, 2> RmsToTruth(const std::vector<FrameObservations>& detected,
+                                 const std::vector<FrameObservations>& truth) {
+  std::map<std::tuple<int, int, int>, Eigen::Vector2d> t;
+  for (const auto& f : truth) {
+    for (int v = 0; v < 2; ++v) {
+      for (const auto& p : f.views[v]) t[{f.frame_index, v, p.point_id}] = p.pixel_px;
+    }
+  }
+  std::array<double, 2> se{}, out{};
+  std::array<int, 2> n{};
+  for (const auto& f : detected) {
+    for (int v = 0; v < 2; ++v) {
+      for (const auto& p : f.views[v]) {
+        auto it = t.find({f.frame_index, v, p.point_id});
+        if (it == t.end()) continue;
+        const double d2 = (p.pixel_px - it->second).squaredNorm();
+        if (d2 > 0.1 * 0.1) continue;  // a wrong blob, not a bias
+        se[v] += d2;
+        ++n[v];
+      }
+    }
+  }
+  for (int v = 0; v < 2; ++v) out[v] = n[v] ? std::sqrt(se[v] / n[v]) : 0.0;
+  return out;
+}
 
 RenderedRun Render(DetectionKind kind, int frames) {
   synth::CalibrationSceneOptions o;
@@ -62,6 +91,13 @@ RenderedRun Render(DetectionKind kind, int frames) {
   if (kind == DetectionKind::kAruco) {  // the second pass, as `artiface calibrate` does
     det.RedetectWithLens(run.result.camera);
     clean.RedetectWithLens(run.result.camera);
+    run.detected = det.Finish();
+    run.result = Calibrate(run.scene.object, Intrinsics{}, run.detected);
+  } else {  // dots: centroids corrected by their predicted images, as `artiface calibrate` does
+    run.dots_bias_first_px = RmsToTruth(clean.Finish(), run.scene.truth);
+    EXPECT_GT(det.CorrectDotsWithModel(run.result), 0);
+    clean.CorrectDotsWithModel(run.result);
+    run.dots_bias_second_px = RmsToTruth(clean.Finish(), run.scene.truth);
     run.detected = det.Finish();
     run.result = Calibrate(run.scene.object, Intrinsics{}, run.detected);
   }
@@ -156,13 +192,11 @@ testing::PointErrors VolumeError(const MirrorRig& rig, const std::array<ViewCame
   return testing::ComparePoints(est, truth);
 }
 
-/// The targets. `meets_all`: the coded object meets every one; the dots object does
-/// not reach the noise-only floor within 10 % nor 0.05 mm in the camera frame (its
-/// centroids' own bias, docs/calibration.md), and is held to what it reaches.
-void CheckMustShow(const RenderedRun& run, const char* label, bool meets_all) {
+/// The targets, for either object.
+void CheckMustShow(const RenderedRun& run, const char* label) {
   const CalibrationResult& r = run.result;
   EXPECT_EQ(r.used, "mirror") << r.choice_reason;
-  CheckFloor(run, r.mirror, label, meets_all ? 0.10 : -1);
+  CheckFloor(run, r.mirror, label, 0.10);
   const double angle = AngleDeg(r.mirror_in_cam.normal, run.scene.rig.mirror_in_world.normal);
   std::printf("%s mirror normal error %.5f deg (sigma %.5f), offset error %.4f mm\n", label, angle,
               r.mirror_normal_sigma_deg,
@@ -177,7 +211,7 @@ void CheckMustShow(const RenderedRun& run, const char* label, bool meets_all) {
   // the mirror constrain the geometry the two DLTs leave free. (After alignment both are
   // at the 2 micrometre level, below what this test can rank.)
   EXPECT_LE(em.raw_rms_mm, ed.raw_rms_mm);
-  EXPECT_LT(em.raw_rms_mm, meets_all ? 0.05 : 0.1);
+  EXPECT_LT(em.raw_rms_mm, 0.05);
   // The peer baseline runs on the same inliers; with its own camera per view (more freedom
   // than the mirror model) its RMS can be at most slightly below ours.
   const PeerBaseline b = RunOpenCvBaseline(run.scene.object, run.detected, r, Intrinsics{});
@@ -196,12 +230,21 @@ void CheckMustShow(const RenderedRun& run, const char* label, bool meets_all) {
 
 TEST(RenderedSequence, CodedObjectMeetsTheTargets) {
   const RenderedRun run = Render(DetectionKind::kAruco, 12);
-  CheckMustShow(run, "aruco", true);
+  CheckMustShow(run, "aruco");
 }
 
 TEST(RenderedSequence, DotObjectMeetsTheTargets) {
   const RenderedRun run = Render(DetectionKind::kDots, 12);
-  CheckMustShow(run, "dots", false);
+  CheckMustShow(run, "dots");
+  // The second pass removes most of the centroids' bias (pixel area, oblique circles): what is
+  // left is of the order of the renderer's own sampling error.
+  for (int v = 0; v < 2; ++v) {
+    std::printf("dots %s view: centroid bias (noise-free vs truth) %.4f px, after the second "
+                "pass %.4f px\n",
+                ViewName(static_cast<View>(v)), run.dots_bias_first_px[v],
+                run.dots_bias_second_px[v]);
+    EXPECT_LT(run.dots_bias_second_px[v], 0.5 * run.dots_bias_first_px[v]) << v;
+  }
   // Seeds were off by up to 1 px: every snapped dot is far closer to the truth.
   EXPECT_LT(run.result.mirror.rms_px[0], 0.05);
 }
@@ -256,6 +299,36 @@ TEST_F(JobTest, WritesCalibrationAndReport) {
   EXPECT_TRUE(std::filesystem::exists(dir_ / "calib_report" / "report.md"));
   EXPECT_TRUE(std::filesystem::exists(dir_ / "calib_report" / "residuals_profile.png"));
   EXPECT_GT(std::filesystem::file_size(dir_ / "calib_report" / "residuals_front.png"), 1000u);
+}
+
+TEST(DotsJob, SecondPassRunsAndTheFileIsWritten) {
+  const auto dir = std::filesystem::temp_directory_path() /
+                   ("artiface_calib_dots_job_" +
+                    std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  std::filesystem::remove_all(dir);
+  synth::CalibrationSceneOptions o;
+  o.kind = DetectionKind::kDots;
+  o.num_frames = 6;
+  synth::WriteCalibrationSequence(dir / "seq", synth::MakeCalibrationScene(o), o);
+  std::filesystem::create_directories(dir / "seq" / "images");
+  for (const auto& e : std::filesystem::directory_iterator(dir / "seq")) {
+    if (e.path().extension() == ".png") {
+      std::filesystem::rename(e.path(), dir / "seq" / "images" / e.path().filename());
+    }
+  }
+  CalibrateJob j;
+  j.rig = dir / "seq" / "rig.json";
+  j.object = dir / "seq" / "object.txt";
+  j.seeds = dir / "seq" / "seeds.txt";
+  j.images = dir / "seq" / "images";
+  j.out = dir / "calib.json";
+  std::ostringstream log;
+  const CalibrateJobResult r = RunCalibrateJob(j, log);
+  EXPECT_THAT(log.str(), HasSubstr("dot centroids corrected by their predicted images"));
+  EXPECT_EQ(r.calibration.used, "mirror");
+  EXPECT_LT(r.calibration.mirror.rms_px[0], 0.05);
+  EXPECT_TRUE(std::filesystem::exists(j.out));
+  std::filesystem::remove_all(dir);
 }
 
 TEST_F(JobTest, ReadsAVideo) {
