@@ -198,6 +198,10 @@ void DrawBead(cv::Mat& bgr, const Eigen::Vector2d& c, double r, const cv::Vec3b&
   }
 }
 
+Eigen::Vector3d SceneRenderer::LightInView(calib::View view) const {
+  return (rig_.CamFromWorld(view).leftCols<3>() * light_in_world_).normalized();
+}
+
 SceneRenderer::SceneRenderer(calib::MirrorRig rig, BeadLayout layout, SceneOptions options)
     : rig_(std::move(rig)),
       layout_(std::move(layout)),

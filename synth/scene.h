@@ -96,6 +96,9 @@ class SceneRenderer {
 
   const calib::MirrorRig& rig() const { return rig_; }
   const BeadLayout& layout() const { return layout_; }
+  /// The unit direction toward the scene's lamp in a view's camera frame (z forward; for the
+  /// profile view, the mirror's virtual camera), as the beads are shaded.
+  Eigen::Vector3d LightInView(calib::View view) const;
   const SceneOptions& options() const { return options_; }
 
   /// The head pose at a frame (rest pose composed with the seeded smooth motion).

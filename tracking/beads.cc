@@ -106,7 +106,8 @@ struct SphereFit {
 
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
                           const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
-                          double blur_sigma_px, double specular_exponent, int iterations) {
+                          double blur_sigma_px, double specular_exponent, int iterations,
+                          const std::optional<Eigen::Vector3d>& known_light = std::nullopt) {
   SphereFit fit;
   const int half = static_cast<int>(std::ceil(r0 + 3));
   const int bx0 = static_cast<int>(std::lround(start.x())) - half;
@@ -126,7 +127,8 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   double kernel[5];
   double ksum = 0;
   for (int k = -2; k <= 2; ++k) {
-    kernel[k + 2] = blur_sigma_px > 0 ? std::exp(-0.5 * k * k / (blur_sigma_px * blur_sigma_px)) : (k == 0);
+    kernel[k + 2] =
+        blur_sigma_px > 0 ? std::exp(-0.5 * k * k / (blur_sigma_px * blur_sigma_px)) : (k == 0);
     ksum += kernel[k + 2];
   }
   for (double& k : kernel) k /= ksum;
@@ -138,9 +140,10 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   Eigen::MatrixXd sharp(side, side), tmp(side, side), model(side, side);
   auto render = [&](const Vec7& p) {
     const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
-    const Eigen::Vector3d light(p(4), p(5), p(6));
-    const Eigen::Vector3d half_vec =
-        (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    // With a known lamp direction, p(4) is the light's strength along it (p(5), p(6) unused).
+    const Eigen::Vector3d light =
+        known_light ? Eigen::Vector3d(p(4) * *known_light) : Eigen::Vector3d(p(4), p(5), p(6));
+    const Eigen::Vector3d half_vec = (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
         double cover = 0, acc = 0;
@@ -148,19 +151,27 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           for (int i = 0; i < kSs; ++i) {
             const double dx = x - 0.5 + (i + 0.5) / kSs - cx;
-            const double d2 = (dx * dx + dy * dy) / (r * r);
-            if (d2 >= 1) continue;
-            const Eigen::Vector3d nrm(dx / r, dy / r, -std::sqrt(1 - d2));
+            // Each sub-sample covers a cell of side 1/kSs: its share inside the silhouette is
+            // ramped linearly across the cell, so that the model is continuous in the centre
+            // and the radius (a binary test would make it piecewise constant, and its
+            // numeric derivatives zero or spikes).
+            const double dist = std::sqrt(dx * dx + dy * dy);
+            const double w = std::clamp((r - dist) * kSs + 0.5, 0.0, 1.0);
+            if (w <= 0) continue;
+            const double d2 = std::min(dist * dist / (r * r), 1.0 - 1e-9);
+            const double inv_r = 1.0 / r;
+            const Eigen::Vector3d nrm(dx * inv_r, dy * inv_r, -std::sqrt(1 - d2));
             const double lambert = light.dot(nrm);
             double spec = std::max(0.0, nrm.dot(half_vec));
             spec = specular_exponent == 32 ? Pow32(spec) : std::pow(spec, specular_exponent);
-            acc += p(3) + std::max(0.0, lambert) + p(7) * spec;
-            cover += 1;
+            acc += w * (p(3) + std::max(0.0, lambert) + p(7) * spec);
+            cover += w;
           }
         }
         const double a = cover / (kSs * kSs);
         // The sensor saturates (a white highlight clips at 255 in every channel).
-        sharp(y, x) = std::min(saturation, (1 - a) * bg(y, x) + (cover > 0 ? a * acc / cover : 0.0));
+        sharp(y, x) =
+            std::min(saturation, (1 - a) * bg(y, x) + (cover > 0 ? a * acc / cover : 0.0));
       }
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
@@ -188,7 +199,8 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   auto residuals = [&](const Vec7& p, Eigen::VectorXd& res) {
     render(p);
     res.resize(n);
-    for (int i = 0; i < n; ++i) res(i) = data(pix[i].first, pix[i].second) - model(pix[i].first, pix[i].second);
+    for (int i = 0; i < n; ++i)
+      res(i) = data(pix[i].first, pix[i].second) - model(pix[i].first, pix[i].second);
   };
   // Start: the ambient level at a third of the core's brightness above zero, the light
   // toward the camera.
@@ -206,49 +218,56 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const Eigen::Vector3d starts[] = {{0, 0, -0.65}, {-0.35, -0.35, -0.5}};
   Vec7 best_p = Vec7::Zero();
   double best_cost = std::numeric_limits<double>::infinity();
-  for (const Eigen::Vector3d& l0 : starts) {
-  Vec7 p;
-  p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
-  Eigen::VectorXd res0, res1;
-  residuals(p, res0);
-  double cost = res0.squaredNorm(), lambda = 1e-2;
-  for (int it = 0; it < iterations; ++it) {
-    Eigen::MatrixXd jac(n, 8);
-    for (int k = 0; k < 8; ++k) {
-      Vec7 q = p;
-      const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
-      q(k) += h;
-      residuals(q, res1);
-      jac.col(k) = (res1 - res0) / h;
-    }
-    const Mat7 jtj = jac.transpose() * jac;
-    const Vec7 g = jac.transpose() * res0;
-    bool improved = false;
-    for (int tries = 0; tries < 8 && !improved; ++tries) {
-      Mat7 a = jtj;
-      a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-9);
-      const Vec7 step = -a.ldlt().solve(g);
-      if (!step.allFinite()) break;
-      const Vec7 q = p + step;
-      residuals(q, res1);
-      const double c1 = res1.squaredNorm();
-      if (c1 < cost) {
-        p = q;
-        res0 = res1;
-        cost = c1;
-        lambda = std::max(1e-7, lambda * 0.3);
-        improved = true;
-        if (step.head<3>().norm() < 1e-4) it = iterations;
-      } else {
-        lambda *= 8;
+  const int num_starts = known_light ? 1 : 2;
+  for (int si = 0; si < num_starts; ++si) {
+    const Eigen::Vector3d& l0 = starts[si];
+    Vec7 p;
+    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+    if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
+    Eigen::VectorXd res0, res1;
+    residuals(p, res0);
+    double cost = res0.squaredNorm(), lambda = 1e-2;
+    for (int it = 0; it < iterations; ++it) {
+      Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(n, 8);
+      for (int k = 0; k < 8; ++k) {
+        if (known_light && (k == 5 || k == 6)) continue;
+        if (known_light && k == 2) continue;
+        Vec7 q = p;
+        const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
+        q(k) += h;
+        residuals(q, res1);
+        jac.col(k) = (res1 - res0) / h;
       }
+      const Mat7 jtj = jac.transpose() * jac;
+      const Vec7 g = jac.transpose() * res0;
+      bool improved = false;
+      for (int tries = 0; tries < 8 && !improved; ++tries) {
+        Mat7 a = jtj;
+        a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-9);
+        if (known_light) a(5, 5) = a(6, 6) = 1;  // unused: a zero step
+        if (known_light) a(2, 2) = 1;
+        const Vec7 step = -a.ldlt().solve(g);
+        if (!step.allFinite()) break;
+        const Vec7 q = p + step;
+        residuals(q, res1);
+        const double c1 = res1.squaredNorm();
+        if (c1 < cost) {
+          p = q;
+          res0 = res1;
+          cost = c1;
+          lambda = std::max(1e-7, lambda * 0.3);
+          improved = true;
+          if (step.head<3>().norm() < 1e-4) it = iterations;
+        } else {
+          lambda *= 8;
+        }
+      }
+      if (!improved) break;
     }
-    if (!improved) break;
-  }
-  if (cost < best_cost) {
-    best_cost = cost;
-    best_p = p;
-  }
+    if (cost < best_cost) {
+      best_cost = cost;
+      best_p = p;
+    }
   }
   const Vec7 p = best_p;
   const double cost = best_cost;
@@ -257,7 +276,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
   fit.rms = std::sqrt(cost / n) / contrast;
   fit.ok = (fit.centre - start).norm() < 2.0 && p(2) > 0.3 * r0 && p(2) < 2.5 * r0;
-  fit.front_lit = p(6) < 0;
+  fit.front_lit = known_light ? known_light->z() < 0 : p(6) < 0;
   return fit;
 }
 
@@ -265,11 +284,16 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
 
 const char* BeadStatusName(BeadStatus status) {
   switch (status) {
-    case BeadStatus::kFound: return "found";
-    case BeadStatus::kOutside: return "outside";
-    case BeadStatus::kNoContrast: return "no-contrast";
-    case BeadStatus::kNotFound: return "not-found";
-    case BeadStatus::kBadFit: return "bad-fit";
+    case BeadStatus::kFound:
+      return "found";
+    case BeadStatus::kOutside:
+      return "outside";
+    case BeadStatus::kNoContrast:
+      return "no-contrast";
+    case BeadStatus::kNotFound:
+      return "not-found";
+    case BeadStatus::kBadFit:
+      return "bad-fit";
   }
   return "?";
 }
@@ -309,7 +333,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int x = 0; x < w; ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
-      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+      cover[static_cast<size_t>(y * w + x)] =
+          static_cast<float>(std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
   const int ri = static_cast<int>(std::floor(r0));
@@ -320,7 +345,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   double best = -1;
   int best_x = 0, best_y = 0;
   const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
-  const int px = static_cast<int>(std::lround(pred.x())), py = static_cast<int>(std::lround(pred.y()));
+  const int px = static_cast<int>(std::lround(pred.x())),
+            py = static_cast<int>(std::lround(pred.y()));
   for (int cy = py - s_r; cy <= py + s_r; ++cy) {
     for (int cx = px - s_r; cx <= px + s_r; ++cx) {
       if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
@@ -362,8 +388,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   // 3. The local background: a plane per channel (brightness along the bead's colour, and the
   // two chroma channels) on the ring around the bead, with one pass of outlier rejection
   // (neighbouring features, freckles).
-  const Eigen::Vector3d wdir = Eigen::Vector3d(prior.colour_bgr[0], prior.colour_bgr[1],
-                                               prior.colour_bgr[2]).normalized();
+  const Eigen::Vector3d wdir =
+      Eigen::Vector3d(prior.colour_bgr[0], prior.colour_bgr[1], prior.colour_bgr[2]).normalized();
   auto alpha_at = [&](int x, int y) {
     const uchar* px_ptr = bgr.ptr<uchar>(window.y + y) + 3 * (window.x + x);
     return wdir.x() * px_ptr[0] + wdir.y() * px_ptr[1] + wdir.z() * px_ptr[2];
@@ -428,7 +454,15 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     double x, y, s_chroma, chroma_level;
   };
   std::vector<EdgePixel> band;
-  const double band_in = std::max(0.0, r0 - 1.6), band_out = r0 + opt.ring_gap_px;
+  // A coloured bead's highlight has the light's colour (white), not the bead's (the dichromatic
+  // reflection model: body reflection in the object's colour, surface reflection in the
+  // illuminant's), so it shows in the chroma channel: a small bright blob inside the disc, on
+  // the rim in a view lit from behind. For such beads the model has a highlight term and the
+  // band takes in the whole disc, where the highlight is.
+  const Eigen::Vector3d white = Eigen::Vector3d::Ones().normalized();
+  const bool model_highlight = opt.model_highlight && wdir.cross(white).norm() > 0.2;
+  const double band_in = model_highlight ? 0.0 : std::max(0.0, r0 - 1.6),
+               band_out = r0 + opt.ring_gap_px;
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
       const double dx = x - c.x(), dy = y - c.y();
@@ -443,7 +477,34 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
   const Eigen::Vector3d bg_c = plane.row(2).transpose();
   out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
-  if (prior.shaded_fit && out.contrast_grey < opt.min_chroma_contrast_grey) {
+  // With the view's lamp direction known: the shaded sphere in brightness, from `start`.
+  auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
+    const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
+    const SphereFit s =
+        FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
+                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view);
+    if (!s.ok) return std::nullopt;
+    BeadMeasurement b;
+    b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
+    b.radius_px = s.radius_px;
+    b.rms_residual = s.rms;
+    b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
+    b.used_brightness = true;
+    if (b.radius_px >= opt.min_radius_ratio * r0 && b.radius_px <= opt.max_radius_ratio * r0 &&
+        b.rms_residual <= opt.max_rms_residual &&
+        (b.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
+      b.status = BeadStatus::kFound;
+      return b;
+    }
+    return std::nullopt;
+  };
+  if (prior.light_in_view && prior.light_in_view->z() < 0 &&
+      out.contrast_grey < opt.min_chroma_contrast_grey) {
+    // Too little chroma around the bead, a lamp on the camera's side: the shaded sphere with
+    // the known light, from the coarse centre (the brightest part is near the middle).
+    if (auto b = known_light_fit(c)) return *b;
+  } else if (!prior.light_in_view && prior.shaded_fit &&
+             out.contrast_grey < opt.min_chroma_contrast_grey) {
     // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
     // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
     // rim, as in the mirror's view) biases it toward the light.
@@ -468,14 +529,32 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     out.status = BeadStatus::kNoContrast;
     return out;
   }
-  // Gauss-Newton on (cx, cy, r, kb), chroma channel only: the bead has no chroma whatever its
-  // shading, so this edge is unbiased.
+  // Gauss-Newton on (cx, cy, r, kb), chroma channel only: the bead's body has no chroma
+  // whatever its shading, so this edge is unbiased. With the highlight term, also on its
+  // height and centre (hs, hx, hy): a blurred spot of fixed spread, hs >= 0.
   const double inv_sigma = 1.0 / opt.edge_sigma_px;
   double r = r0, kb = 1, rms = 0;
+  double hs = 0;
+  Eigen::Vector2d hc = c;
+  const double h_inv_var = 1.0 / (opt.highlight_sigma_px * opt.highlight_sigma_px);
+  if (model_highlight) {  // start at the band's largest excess over the no-highlight model
+    double best_excess = 0;
+    for (const EdgePixel& e : band) {
+      const double d = std::hypot(e.x - c.x(), e.y - c.y());
+      if (d > r0) continue;
+      const double excess = e.s_chroma - (1 - NormalCdf((r0 - d) * inv_sigma)) * e.chroma_level;
+      if (excess > best_excess) {
+        best_excess = excess;
+        hc = Eigen::Vector2d(e.x, e.y);
+      }
+    }
+    hs = best_excess;
+  }
+  const int np = model_highlight ? 7 : 4;
   bool ok = true;
   for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
-    Eigen::Matrix4d jtj = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d jtr = Eigen::Vector4d::Zero();
+    Eigen::Matrix<double, 7, 7> jtj = Eigen::Matrix<double, 7, 7>::Zero();
+    Eigen::Matrix<double, 7, 1> jtr = Eigen::Matrix<double, 7, 1>::Zero();
     double ss = 0;
     for (const EdgePixel& e : band) {
       const double dx = e.x - c.x(), dy = e.y - c.y();
@@ -483,15 +562,27 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       const double z = (r - d) * inv_sigma;
       const double a = NormalCdf(z);
       const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
-      const double res = e.s_chroma - (1 - a) * kb * e.chroma_level;
+      double model = (1 - a) * kb * e.chroma_level;
       const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
-      const Eigen::Vector4d j(g * dx / d, g * dy / d, g, (1 - a) * e.chroma_level);
+      Eigen::Matrix<double, 7, 1> j = Eigen::Matrix<double, 7, 1>::Zero();
+      j.head<4>() << g * dx / d, g * dy / d, g, (1 - a) * e.chroma_level;
+      if (model_highlight) {
+        const double hx = e.x - hc.x(), hy = e.y - hc.y();
+        const double spot = std::exp(-0.5 * (hx * hx + hy * hy) * h_inv_var);
+        model += hs * spot;
+        j(4) = spot;
+        j(5) = hs * spot * hx * h_inv_var;
+        j(6) = hs * spot * hy * h_inv_var;
+      }
+      const double res = e.s_chroma - model;
       jtj += j * j.transpose();
       jtr += j * res;
       ss += res * res;
     }
     rms = std::sqrt(ss / static_cast<double>(band.size())) / std::max(1.0, out.contrast_grey);
-    const Eigen::Vector4d step = jtj.ldlt().solve(jtr);
+    // Marquardt damping on the highlight's centre: it is undetermined while hs is near 0.
+    for (int k = 5; k < np; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
+    const Eigen::VectorXd step = jtj.topLeftCorner(np, np).ldlt().solve(jtr.head(np));
     if (!step.allFinite()) {
       ok = false;
       break;
@@ -499,6 +590,11 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     c += step.head<2>();
     r += step(2);
     kb += step(3);
+    if (model_highlight) {
+      hs = std::max(0.0, hs + step(4));
+      hc += step.segment<2>(5);
+      if ((hc - c).norm() > r) hc = c + (hc - c).normalized() * r;  // the spot lies on the bead
+    }
     if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
       ok = false;
       break;
@@ -508,13 +604,83 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   out.centre_px = c + Eigen::Vector2d(window.x, window.y);
   out.radius_px = r;
   out.rms_residual = rms;
+  const bool outline_ok = ok && r >= opt.min_radius_ratio * r0 && r <= opt.max_radius_ratio * r0 &&
+                          rms <= opt.max_rms_residual;
+  // With a known lamp, the shading refines the outline's centre (far more contrast in
+  // brightness than in chroma on white beads), started from it. (Not from a coarse start:
+  // the shaded fit has local minima, e.g. a disc centred on the highlight.)
+  if (prior.light_in_view && outline_ok) {
+    if (auto b = known_light_fit(c)) return *b;
+  }
   if (!ok || r < opt.min_radius_ratio * r0 || r > opt.max_radius_ratio * r0 ||
-      rms > opt.max_rms_residual || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
+      rms > opt.max_rms_residual ||
+      (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
     out.status = BeadStatus::kBadFit;
     return out;
   }
   out.status = BeadStatus::kFound;
   return out;
+}
+
+std::optional<Eigen::Vector3d> EstimateViewLight(const cv::Mat& bgr, std::vector<BeadPrior> beads,
+                                                 const BeadDetectorOptions& options,
+                                                 int min_beads) {
+  if (static_cast<int>(beads.size()) < min_beads) return std::nullopt;
+  BeadDetectorOptions opt = options;
+  opt.search_radius_px = std::min(opt.search_radius_px, 1.5);  // the centres are known
+  const double penalty = opt.max_rms_residual * opt.max_rms_residual;
+  auto cost = [&](const Eigen::Vector3d& light, int* fitted) {
+    double sum = 0;
+    int n = 0;
+    for (BeadPrior& b : beads) {
+      b.light_in_view = light;
+      const BeadMeasurement m = MeasureBead(bgr, b, opt);
+      if (m.found() && m.used_brightness) {
+        sum += m.rms_residual * m.rms_residual;
+        ++n;
+      } else {
+        sum += penalty;
+      }
+    }
+    if (fitted) *fitted = n;
+    return sum;
+  };
+  // Coarse: a Fibonacci lattice on the sphere.
+  constexpr int kCoarse = 60;
+  Eigen::Vector3d best = Eigen::Vector3d::UnitZ();
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < kCoarse; ++k) {
+    const double z = 1 - (2.0 * k + 1) / kCoarse;
+    const double phi = k * M_PI * (3 - std::sqrt(5.0));
+    const double rho = std::sqrt(1 - z * z);
+    const Eigen::Vector3d d(rho * std::cos(phi), rho * std::sin(phi), z);
+    const double c = cost(d, nullptr);
+    if (c < best_cost) {
+      best_cost = c;
+      best = d;
+    }
+  }
+  // Finer: a 3 x 3 grid in the tangent plane, its step halved each round.
+  double step = 0.25;  // rad, about half the coarse spacing
+  for (int round = 0; round < 4; ++round, step *= 0.5) {
+    const Eigen::Vector3d u = best.unitOrthogonal(), v = best.cross(u);
+    const Eigen::Vector3d centre = best;
+    for (int i = -1; i <= 1; ++i) {
+      for (int j = -1; j <= 1; ++j) {
+        if (i == 0 && j == 0) continue;
+        const Eigen::Vector3d d = (centre + step * (i * u + j * v)).normalized();
+        const double c = cost(d, nullptr);
+        if (c < best_cost) {
+          best_cost = c;
+          best = d;
+        }
+      }
+    }
+  }
+  int fitted = 0;
+  cost(best, &fitted);
+  if (fitted < min_beads) return std::nullopt;
+  return best;
 }
 
 namespace {
@@ -539,7 +705,8 @@ cv::Mat GreyPatch(const cv::Mat& bgr, const cv::Rect& window, double* border_med
 
 std::optional<Eigen::Vector2d> ThresholdMomentsCentroid(const cv::Mat& bgr, const BeadPrior& prior,
                                                         const BeadDetectorOptions& opt) {
-  const double half = opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
+  const double half =
+      opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
   const cv::Rect window = SearchWindow(bgr, prior, half);
   if (window.area() == 0) return std::nullopt;
   double bg = 0;
@@ -585,7 +752,8 @@ std::optional<Eigen::Vector2d> ThresholdMomentsCentroid(const cv::Mat& bgr, cons
 
 std::optional<Eigen::Vector2d> SimpleBlobCentroid(const cv::Mat& bgr, const BeadPrior& prior,
                                                   const BeadDetectorOptions& opt) {
-  const double half = opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
+  const double half =
+      opt.search_radius_px + prior.radius_px + opt.ring_gap_px + opt.ring_width_px + 1;
   const cv::Rect window = SearchWindow(bgr, prior, half);
   if (window.area() == 0) return std::nullopt;
   double bg = 0;

@@ -44,26 +44,39 @@ struct BeadDetectorOptions {
   /// Maximum RMS residual of the fit, as a fraction of the background level.
   double max_rms_residual = 0.2;
   int gauss_newton_iterations = 6;
+  /// Coloured beads (not white): model the highlight, which has the light's colour and so
+  /// shows in the chroma channel, as a blurred spot of this spread (px) inside the disc.
+  bool model_highlight = true;
+  double highlight_sigma_px = 0.7;
 };
 
 /// What is known of a bead before measuring it.
 struct BeadPrior {
   Eigen::Vector2d predicted_px = Eigen::Vector2d::Zero();
-  double radius_px = 3.0;                   // expected silhouette radius
-  cv::Vec3d colour_bgr{235, 235, 240};      // the bead's colour (its direction matters)
-  cv::Rect region;                          // the view's region; the ROI stays inside it
+  double radius_px = 3.0;               // expected silhouette radius
+  cv::Vec3d colour_bgr{235, 235, 240};  // the bead's colour (its direction matters)
+  cv::Rect region;                      // the view's region; the ROI stays inside it
   /// The view's lamps are on the camera's side of the beads, so that the shaded-sphere fit
   /// (brightness) may stand in where the chroma contrast is low. A view lit from behind (the
   /// station's mirror view) biases that fit toward the light: false there.
   bool shaded_fit = true;
+  /// The direction toward the view's lamp in its camera frame (z forward), if known (fitted
+  /// over many beads, see EstimateViewLight). The outline found in chroma is then refined by
+  /// the shaded-sphere fit in brightness with this light held fixed, and the radius held at
+  /// shaded_radius_px or radius_px (which must come from the bead's diameter and depth), whichever
+  /// side the lamp is on: white beads have far more contrast in brightness than in chroma.
+  std::optional<Eigen::Vector3d> light_in_view;
+  /// The radius the shaded fit holds when light_in_view is given, if it differs from
+  /// radius_px (0: radius_px), e.g. from the bead's diameter and its depth.
+  double shaded_radius_px = 0;
 };
 
 enum class BeadStatus {
   kFound = 0,
-  kOutside,       // the search window leaves the view region
-  kNoContrast,    // the surroundings have the bead's colour (occluder, dark background)
-  kNotFound,      // no bead-like blob near the prediction
-  kBadFit,        // the fit diverged, or its radius or residual is implausible
+  kOutside,     // the search window leaves the view region
+  kNoContrast,  // the surroundings have the bead's colour (occluder, dark background)
+  kNotFound,    // no bead-like blob near the prediction
+  kBadFit,      // the fit diverged, or its radius or residual is implausible
 };
 const char* BeadStatusName(BeadStatus status);
 
@@ -80,6 +93,17 @@ struct BeadMeasurement {
 /// Measures one bead in `bgr` (CV_8UC3) near `prior.predicted_px`.
 BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
                             const BeadDetectorOptions& options = {});
+
+/// The direction toward a view's lamp (its camera frame, unit) that best explains the shading
+/// of beads already found in that view: each prior's predicted_px is a bead's measured centre
+/// (from MeasureBead without a light) and radius_px its expected radius. The sum over the
+/// beads of the shaded fits' squared residuals is minimised over the sphere of directions
+/// (60 directions, then four rounds of a finer grid around the best). A station's lamps do
+/// not move during a take, so this is done once per view. Nothing if fewer than `min_beads`
+/// beads fit in brightness.
+std::optional<Eigen::Vector3d> EstimateViewLight(const cv::Mat& bgr, std::vector<BeadPrior> beads,
+                                                 const BeadDetectorOptions& options = {},
+                                                 int min_beads = 5);
 
 /// Baselines for comparison (benchmarks and tests), in the same ROI as MeasureBead:
 /// thresholding at mid-level above the ROI border's median grey, then intensity-weighted

@@ -24,7 +24,9 @@ Tracker::Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 
       layout_(std::move(layout)),
       options_(std::move(options)),
       tracks_(layout_.markers.size()),
-      world_from_head_(initial_world_from_head) {}
+      world_from_head_(initial_world_from_head) {
+  light_ = options_.light_in_view;
+}
 
 void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
   if (images.size() != layout_.markers.size()) {
@@ -136,6 +138,18 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       prior.colour_bgr = layout_.markers[i].colour_bgr;
       prior.region = regions_[static_cast<size_t>(v)];
       prior.shaded_fit = options_.shaded_fit[static_cast<size_t>(v)];
+      // The shaded fit refines beads of a locked-on track only (their identity is known;
+      // after a gap or a loss the outline alone must find the bead again).
+      if (vt.last_px) prior.light_in_view = light_[static_cast<size_t>(v)];
+      if (prior.light_in_view) {  // the shaded fit holds the radius: from the depth
+        if (!world) world = PredictWorld(i);
+        const double z =
+            (cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous()).z();
+        if (z > 0) {
+          prior.shaded_radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
+                                   layout_.bead_diameter_mm / z;
+        }
+      }
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
       gates[static_cast<size_t>(v)][i] = bead_options.search_radius_px;
@@ -252,6 +266,36 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   q.jaw_fit_rms_mm = out.geometry.jaw_fit_rms_mm;
   if (out.geometry.head_valid) world_from_head_ = out.geometry.world_from_head;
   if (out.geometry.jaw_valid) head_from_splint_ = out.geometry.head_from_splint;
+
+  // 5. The lamps: once per view, from this frame's triangulated beads (their centres as
+  // measured, their radii from their depth), at most 16 of them spread over the layout.
+  if (options_.estimate_light) {
+    for (size_t v = 0; v < 2; ++v) {
+      if (light_[v]) continue;
+      std::vector<BeadPrior> beads;
+      for (size_t i = 0; i < n; ++i) {
+        const MarkerPoint& p = out.geometry.markers[i];
+        if (!p.valid || !images[i].image_px[v] || out.flags[i].inconsistent) continue;
+        const double z = (cameras_[v].cam_from_world * p.world_mm.homogeneous()).z();
+        if (z <= 0) continue;
+        BeadPrior prior;
+        prior.predicted_px = *images[i].image_px[v];
+        prior.radius_px = cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z;
+        prior.colour_bgr = layout_.markers[i].colour_bgr;
+        prior.region = regions_[v];
+        beads.push_back(prior);
+      }
+      if (static_cast<int>(beads.size()) < options_.light_min_beads) continue;
+      constexpr size_t kMaxBeads = 16;
+      if (beads.size() > kMaxBeads) {
+        std::vector<BeadPrior> spread;
+        for (size_t s = 0; s < kMaxBeads; ++s)
+          spread.push_back(beads[s * beads.size() / kMaxBeads]);
+        beads = std::move(spread);
+      }
+      light_[v] = EstimateViewLight(bgr, beads, options_.bead, options_.light_min_beads / 2);
+    }
+  }
   return out;
 }
 

@@ -45,6 +45,17 @@ struct TrackerOptions {
   /// Per view (front, profile): the lamps light the beads from the camera's side, so that
   /// the shaded-sphere fit may be used (BeadPrior::shaded_fit).
   std::array<bool, 2> shaded_fit{true, false};
+  /// Per view: the direction toward its lamp in the view's camera frame, if known. Beads are
+  /// then refined by the shaded-sphere fit with that light (BeadPrior::light_in_view), in
+  /// either view, with the radius from the bead's diameter and its predicted depth.
+  std::array<std::optional<Eigen::Vector3d>, 2> light_in_view;
+  /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
+  /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
+  /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
+  /// tracker's test take it changes which beads are claimed near hidden ones (more wrong
+  /// claims, though flagged), and that is not resolved yet.
+  bool estimate_light = false;
+  int light_min_beads = 8;
 };
 
 /// Why a marker has no 3D position in a frame, or a doubt about it.
@@ -101,6 +112,8 @@ class Tracker {
   TrackedFrame Track(int64_t frame, const cv::Mat& bgr);
 
   const TrackingLayout& layout() const { return layout_; }
+  /// Each view's lamp direction (given, or estimated once enough beads were seen), if any.
+  const std::array<std::optional<Eigen::Vector3d>, 2>& light_in_view() const { return light_; }
 
  private:
   struct ViewTrack {
@@ -124,6 +137,7 @@ class Tracker {
 
   std::array<calib::ViewCamera, 2> cameras_;
   std::array<cv::Rect, 2> regions_;
+  std::array<std::optional<Eigen::Vector3d>, 2> light_;
   TrackingLayout layout_;
   TrackerOptions options_;
   std::vector<MarkerTrack> tracks_;

@@ -3,17 +3,18 @@
 // baselines on the same beads.
 #include "tracking/beads.h"
 
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <optional>
 #include <random>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
-#include "synth/image_effects.h"
-
 #include "synth/articulation.h"
+#include "synth/image_effects.h"
 #include "synth/scene.h"
 #include "tests/tracking/scene_fixture.h"
 
@@ -34,6 +35,13 @@ struct Rms {
   double Value() const { return n > 0 ? std::sqrt(sum2 / n) : NAN; }
 };
 
+double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / M_PI;
+}
+
+// The bead measure: every bead image of 12 rendered frames, predictions off by up to
+// +-2 px, against the renderer's exact projections; the lamp direction of each view is
+// estimated once, from the first frame's beads (as the tracker does).
 TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
   synth::SceneOptions options;
   options.effects.noise_sigma_grey = 2.0;
@@ -43,26 +51,53 @@ TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
   const auto session = synth::GenerateSession({"a", "u", "i"}, 8, 7);
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> offset(-2.0, 2.0);
-  Rms ours, moments, blobs;
-  Rms ours_view[2];
-  int total = 0, rejected = 0, crowded = 0;
+  Rms ours, chroma, moments, blobs;
+  Rms ours_view[2], chroma_view[2];
+  int total = 0, rejected = 0, crowded = 0, chroma_rejected = 0;
   Rms crowded_rms;
+  std::array<std::optional<Eigen::Vector3d>, 2> light;
   cv::Mat bgr;
   for (size_t f = 0; f < session.size(); f += 2) {
     const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+    auto prior_of = [&](const synth::PointTruth& p, int v) {
+      const auto view = static_cast<calib::View>(v);
+      BeadPrior prior;
+      prior.predicted_px = p.image_px[v] + Eigen::Vector2d(offset(rng), offset(rng));
+      prior.radius_px = BeadRadiusPx(scene.rig(), view, p.world_mm, layout.bead_diameter_mm);
+      prior.colour_bgr = MarkerColour(layout, p.name);
+      prior.region = RegionRect(scene.rig(), view);
+      // Without a known light, the shaded fit may stand in for low chroma only where the
+      // light is on the camera's side (the front view).
+      prior.shaded_fit = v == 0;
+      return prior;
+    };
+    if (f == 0) {  // the lamp of each view, from the beads found by their outline alone
+      for (int v = 0; v < 2; ++v) {
+        std::vector<BeadPrior> found;
+        for (const synth::PointTruth& p : truth.points) {
+          if (!p.drawn || !p.visible[v] || testing::HasNeighbour(truth, p, v, 8)) continue;
+          BeadPrior prior = prior_of(p, v);
+          prior.shaded_fit = false;
+          const BeadMeasurement m = MeasureBead(bgr, prior);
+          if (!m.found()) continue;
+          prior.predicted_px = m.centre_px;
+          found.push_back(prior);
+        }
+        light[v] = EstimateViewLight(bgr, found);
+        ASSERT_TRUE(light[v]) << "view " << v << ": " << found.size() << " beads";
+        const Eigen::Vector3d true_light = scene.LightInView(static_cast<calib::View>(v));
+        std::printf("view %d: lamp direction estimated from %zu beads, %.1f deg from the truth\n",
+                    v, found.size(), AngleDeg(*light[v], true_light));
+        EXPECT_LT(AngleDeg(*light[v], true_light), 10.0) << v;
+      }
+    }
     for (const synth::PointTruth& p : truth.points) {
       if (!p.drawn) continue;
       for (int v = 0; v < 2; ++v) {
         if (!p.visible[v]) continue;
-        const auto view = static_cast<calib::View>(v);
-        BeadPrior prior;
-        prior.predicted_px = p.image_px[v] + Eigen::Vector2d(offset(rng), offset(rng));
-        prior.radius_px = BeadRadiusPx(scene.rig(), view, p.world_mm, layout.bead_diameter_mm);
-        prior.colour_bgr = MarkerColour(layout, p.name);
-        prior.region = RegionRect(scene.rig(), view);
-        // The scene's light is on the camera's side for the front view and behind the beads
-        // for the mirror's view (a property of the station's lamps).
-        prior.shaded_fit = v == 0;
+        BeadPrior prior = prior_of(p, v);
+        const BeadMeasurement mc = MeasureBead(bgr, prior);  // outline only
+        prior.light_in_view = light[v];
         const BeadMeasurement m = MeasureBead(bgr, prior);
         if (m.status == BeadStatus::kOutside) continue;  // at the mirror's edge
         // Beads whose images touch another's (the profile view foreshortens the cheek) need a
@@ -73,38 +108,57 @@ TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
           continue;
         }
         ++total;
+        if (mc.found()) {
+          chroma.Add(mc.centre_px - p.image_px[v]);
+          chroma_view[v].Add(mc.centre_px - p.image_px[v]);
+        } else {
+          ++chroma_rejected;
+        }
         if (!m.found()) {
           ++rejected;
           continue;
         }
         const Eigen::Vector2d e = m.centre_px - p.image_px[v];
-        if (std::getenv("ARTIFACE_BEAD_DEBUG"))
-          std::printf("  %s view %d brightness %d err %.3f r %.2f/%.2f res %.4f contrast %.1f ex %.3f ey %.3f\n", p.name.c_str(), v,
-                      static_cast<int>(m.used_brightness), e.norm(), m.radius_px, prior.radius_px, m.rms_residual, m.contrast_grey, e.x(), e.y());
+        if (std::getenv("ARTIFACE_BEAD_DEBUG")) {
+          std::printf("  %s view %d brightness %d err %.3f r %.2f/%.2f res %.4f contrast %.1f\n",
+                      p.name.c_str(), v, static_cast<int>(m.used_brightness), e.norm(), m.radius_px,
+                      prior.radius_px, m.rms_residual, m.contrast_grey);
+        }
         ours.Add(e);
         ours_view[v].Add(e);
         const auto tm = ThresholdMomentsCentroid(bgr, prior);
-        if (tm) moments.Add(*tm - p.image_px[v]); else ++moments.missed;
+        if (tm)
+          moments.Add(*tm - p.image_px[v]);
+        else
+          ++moments.missed;
         const auto sb = SimpleBlobCentroid(bgr, prior);
-        if (sb) blobs.Add(*sb - p.image_px[v]); else ++blobs.missed;
+        if (sb)
+          blobs.Add(*sb - p.image_px[v]);
+        else
+          ++blobs.missed;
       }
     }
   }
-  std::printf("bead 2D centroid RMS error over %d bead images (noise sigma 2, blur 0.6 px):\n", total);
-  std::printf("  silhouette fit (ours)     %.4f px  (front %.4f, profile %.4f; %d rejected)\n",
+  std::printf("bead 2D centroid RMS error over %d bead images (noise sigma 2, blur 0.6 px):\n",
+              total);
+  std::printf("  ours, with each view's lamp  %.4f px  (front %.4f, profile %.4f; %d rejected)\n",
               ours.Value(), ours_view[0].Value(), ours_view[1].Value(), rejected);
-  std::printf("  threshold + moments       %.4f px  (%d missed)\n", moments.Value(), moments.missed);
-  std::printf("  cv::SimpleBlobDetector    %.4f px  (%d missed)\n", blobs.Value(), blobs.missed);
+  std::printf("  ours, outline only           %.4f px  (front %.4f, profile %.4f; %d rejected)\n",
+              chroma.Value(), chroma_view[0].Value(), chroma_view[1].Value(), chroma_rejected);
+  std::printf("  threshold + moments          %.4f px  (%d missed)\n", moments.Value(),
+              moments.missed);
+  std::printf("  cv::SimpleBlobDetector       %.4f px  (%d missed)\n", blobs.Value(), blobs.missed);
   std::printf("  (%d crowded bead images left out: touching another bead; ours %.4f px on them)\n",
               crowded, crowded_rms.Value());
   ASSERT_GT(total, 400);
   // What this detector reaches today (the target is 0.05 px with every bead found;
-  // see docs/tracking.md): beads on dark skin have too little chroma contrast and are
-  // rejected rather than measured.
+  // see docs/tracking.md).
   EXPECT_LE(rejected, total * 3 / 10);
-  EXPECT_LE(ours.Value(), 0.15);
-  EXPECT_LT(ours.Value(), 0.25 * moments.Value());
-  EXPECT_LT(ours.Value(), 0.5 * blobs.Value());
+  EXPECT_LE(ours.Value(), 0.08);
+  EXPECT_LE(ours_view[0].Value(), 0.05);
+  EXPECT_LT(ours.Value(), 0.7 * chroma.Value());
+  EXPECT_LT(ours.Value(), 0.1 * moments.Value());
+  EXPECT_LT(ours.Value(), 0.2 * blobs.Value());
 }
 
 // On a flat background the silhouette fit is unbiased by the bead's shading, while the
@@ -125,7 +179,8 @@ TEST(Beads, SilhouetteIsUnbiasedByShadingOnFlatBackground) {
       prior.predicted_px = c + Eigen::Vector2d(3 * u(rng), 3 * u(rng));
       prior.radius_px = radius;
       const BeadMeasurement m = MeasureBead(img, prior);
-      ASSERT_TRUE(m.found()) << "radius " << radius << " trial " << t << ": " << BeadStatusName(m.status);
+      ASSERT_TRUE(m.found()) << "radius " << radius << " trial " << t << ": "
+                             << BeadStatusName(m.status);
       ours.Add(m.centre_px - c);
       EXPECT_NEAR(m.radius_px, radius, 0.3);
       const auto tm = ThresholdMomentsCentroid(img, prior);
@@ -133,8 +188,9 @@ TEST(Beads, SilhouetteIsUnbiasedByShadingOnFlatBackground) {
       moments.Add(*tm - c);
     }
   }
-  std::printf("flat background, noise sigma 2: silhouette fit %.4f px, threshold + moments %.4f px\n",
-              ours.Value(), moments.Value());
+  std::printf(
+      "flat background, noise sigma 2: silhouette fit %.4f px, threshold + moments %.4f px\n",
+      ours.Value(), moments.Value());
   EXPECT_LE(ours.Value(), 0.05);
   EXPECT_GT(moments.Value(), 4 * ours.Value());
 }

@@ -154,5 +154,63 @@ TEST(Tracker, RejectsAFrameOfTheWrongSize) {
   }
 }
 
+// With estimate_light, the tracker finds each view's lamp on the first frame and then refines
+// every locked-on bead by its shading: the tracked centres come closer to the truth.
+TEST(Tracker, EstimatesEachViewsLampAndRefinesTheBeads) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, synth::SceneOptions{});
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const auto session = synth::GenerateSession({"a", "i"}, 6, 4);
+  std::array<double, 2> rms{};
+  for (int with_light = 0; with_light < 2; ++with_light) {
+    TrackerOptions options;
+    options.estimate_light = with_light == 1;
+    Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                    {testing::RegionRect(scene.rig(), calib::View::kFront),
+                     testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                    layout, synth::DefaultWorldFromHead(), options);
+    double ss = 0;
+    int count = 0;
+    cv::Mat bgr;
+    for (size_t f = 0; f < session.size(); ++f) {
+      const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+      const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
+      if (f < 2) continue;  // the lamp is estimated on the first frame, used from the second
+      for (const auto& p : truth.points) {
+        const int i = layout.IndexOf(p.name);
+        if (i < 0) continue;
+        for (size_t v = 0; v < 2; ++v) {
+          const auto& b = out.beads[static_cast<size_t>(i)][v];
+          if (!p.visible[v] || !b.found() ||
+              out.flags[static_cast<size_t>(i)].MissingIn(static_cast<int>(v)))
+            continue;
+          const double e2 = (b.centre_px - p.image_px[v]).squaredNorm();
+          if (e2 > 1.0) continue;  // a wrong bead is the other test's business
+          ss += e2;
+          ++count;
+        }
+      }
+    }
+    ASSERT_GT(count, 300);
+    rms[static_cast<size_t>(with_light)] = std::sqrt(ss / count);
+    if (with_light) {
+      for (int v = 0; v < 2; ++v) {
+        const auto& l = tracker.light_in_view()[static_cast<size_t>(v)];
+        ASSERT_TRUE(l) << "view " << v;
+        const Eigen::Vector3d t = scene.LightInView(static_cast<calib::View>(v));
+        const double deg = std::atan2(l->cross(t).norm(), l->dot(t)) * 180 / M_PI;
+        std::printf("view %d: lamp %.1f deg from the truth\n", v, deg);
+        EXPECT_LT(deg, 5.0) << v;
+      }
+    } else {
+      EXPECT_FALSE(tracker.light_in_view()[0]);
+    }
+  }
+  std::printf("tracked bead centres: %.4f px RMS by their outline, %.4f px with the lamps\n",
+              rms[0], rms[1]);
+  EXPECT_LT(rms[1], 0.8 * rms[0]);
+}
+
 }  // namespace
 }  // namespace artiface::tracking
