@@ -28,6 +28,7 @@
 #include "gui/sources.h"
 #include "synth/scene.h"
 #include "tracking/layout.h"
+#include "tracking/lips.h"
 #include "tracking/tracker.h"
 #include "util/file_hash.h"
 
@@ -207,6 +208,9 @@ void RecordPage::SetUpTracker() {
       // then followed in the image (a real station will start from a labelled frame).
       tracker = std::make_unique<tracking::Tracker>(*g.cameras, regions, layout,
                                                     synth::DefaultWorldFromHead());
+      std::lock_guard<std::mutex> lock(tracker_mutex_);
+      overlay_cameras_ = *g.cameras;
+      overlay_regions_ = regions;
       overlay_state_ = "live overlay: cameras from the " + g.cameras_from;
     } catch (const std::exception& e) {
       overlay_state_ = std::string("no live overlay: ") + e.what();
@@ -214,10 +218,11 @@ void RecordPage::SetUpTracker() {
   }
   std::lock_guard<std::mutex> lock(tracker_mutex_);
   tracker_ = std::move(tracker);
+  last_lips_.reset();
   overlay_box_->setEnabled(tracker_ != nullptr);
   overlay_box_->setToolTip(QString::fromStdString(overlay_state_));
-  overlay_box_->setText(tracker_ ? tr("live bead overlay")
-                                 : tr("live bead overlay (needs calibration and layout)"));
+  overlay_box_->setText(tr(tracker_ ? "live bead and lip overlay"
+                                    : "live bead and lip overlay (needs calibration and layout)"));
 }
 
 QString RecordPage::session_path() const { return QString::fromStdString(db_path_); }
@@ -253,6 +258,14 @@ QString RecordPage::StartSource(const QString& spec) {
   fps_since_ns_ = NowNs();
   stop_ = false;
   running_ = true;
+  {
+    std::lock_guard<std::mutex> lock(overlay_mutex_);
+    overlay_stop_ = false;
+    overlay_pending_ = false;
+  }
+  overlay_frames_ = 0;
+  overlay_lip_frames_ = 0;
+  overlay_thread_ = std::thread([this] { OverlayLoop(); });
   thread_ = std::thread([this] { CaptureLoop(); });
   preview_button_->setText(tr("Stop preview"));
   counter_timer_->start();
@@ -262,6 +275,12 @@ QString RecordPage::StartSource(const QString& spec) {
 void RecordPage::StopSource() {
   stop_ = true;
   if (thread_.joinable()) thread_.join();
+  {
+    std::lock_guard<std::mutex> lock(overlay_mutex_);
+    overlay_stop_ = true;
+  }
+  overlay_cv_.notify_all();
+  if (overlay_thread_.joinable()) overlay_thread_.join();
   running_ = false;
   if (source_) {
     try {
@@ -291,24 +310,15 @@ void RecordPage::CaptureLoop() {
     if (last_seq >= 0 && f.sequence > last_seq + 1) camera_drops_ += f.sequence - last_seq - 1;
     last_seq = f.sequence;
     ++captured_;
-    std::vector<OverlayPoint> points;
-    bool tracked = false;
-    {
-      std::lock_guard<std::mutex> lock(tracker_mutex_);
-      if (tracker_ && overlay_on_ && f.image.type() == CV_8UC3) {
-        try {
-          const tracking::TrackedFrame t = tracker_->Track(f.sequence, f.image);
-          for (size_t k = 0; k < t.beads.size(); ++k) {
-            OverlayPoint p;
-            p.name = k < marker_names_.size() ? marker_names_[k] : std::to_string(k);
-            for (size_t v = 0; v < 2; ++v)
-              if (t.beads[k][v].found()) p.px[v] = t.beads[k][v].centre_px;
-            points.push_back(std::move(p));
-          }
-          tracked = true;
-        } catch (const std::exception&) {
-          // A frame the tracker refuses (size, type) shows without beads.
-        }
+    // The overlay takes the newest frame when it is free (a copy: the frame goes on to the
+    // recorder); the capture thread never waits for it.
+    if (overlay_on_ && f.image.type() == CV_8UC3) {
+      std::lock_guard<std::mutex> lock(overlay_mutex_);
+      if (!overlay_pending_) {
+        f.image.copyTo(overlay_image_);
+        overlay_seq_ = f.sequence;
+        overlay_pending_ = true;
+        overlay_cv_.notify_one();
       }
     }
     {
@@ -321,7 +331,6 @@ void RecordPage::CaptureLoop() {
         }
       }
       latest_ = std::move(f);
-      if (tracked || !live_points_.empty()) live_points_ = std::move(points);
     }
     // One preview at a time: while the GUI draws, newer frames replace the waiting one.
     if (!preview_pending_.exchange(true))
@@ -333,6 +342,81 @@ void RecordPage::CaptureLoop() {
           Qt::QueuedConnection);
   }
   running_ = false;
+}
+
+void RecordPage::OverlayLoop() {
+  cv::Mat image;
+  for (;;) {
+    std::int64_t seq = 0;
+    {
+      std::unique_lock<std::mutex> lock(overlay_mutex_);
+      overlay_cv_.wait(lock, [this] { return overlay_stop_ || overlay_pending_; });
+      if (overlay_stop_) return;
+      cv::swap(image, overlay_image_);
+      seq = overlay_seq_;
+    }
+    std::vector<OverlayPoint> points;
+    bool tracked = false, lips = false;
+    {
+      std::lock_guard<std::mutex> lock(tracker_mutex_);
+      if (tracker_) {
+        try {
+          const tracking::TrackedFrame t = tracker_->Track(seq, image);
+          for (size_t k = 0; k < t.beads.size(); ++k) {
+            OverlayPoint p;
+            p.name = k < marker_names_.size() ? marker_names_[k] : std::to_string(k);
+            for (size_t v = 0; v < 2; ++v)
+              if (t.beads[k][v].found()) p.px[v] = t.beads[k][v].centre_px;
+            points.push_back(std::move(p));
+          }
+          tracked = true;
+          // The lips need this frame's head pose.
+          if (t.geometry.head_valid) {
+            tracking::LipResult l = tracking::MeasureLips(image, overlay_cameras_, overlay_regions_,
+                                                          t.geometry.world_from_head,
+                                                          tracking::LipOptions{}, last_lips_.get());
+            if (l.status == tracking::LipStatus::kOk) {
+              for (size_t k = 0; k < l.points_head.size(); ++k) {
+                OverlayPoint p;
+                p.name = "lip" + std::string(k < 9 ? "0" : "") + std::to_string(k + 1);
+                p.lip = true;
+                p.head_mm = l.points_head[k];
+                const Eigen::Vector3d w = t.geometry.world_from_head * l.points_head[k];
+                for (size_t v = 0; v < 2; ++v) {
+                  const auto px = overlay_cameras_[v].Project(w);
+                  if (px && overlay_regions_[v].contains(
+                                cv::Point(static_cast<int>(px->x()), static_cast<int>(px->y()))))
+                    p.px[v] = *px;
+                }
+                points.push_back(std::move(p));
+              }
+              lips = true;
+              last_lips_ = std::make_unique<tracking::LipResult>(std::move(l));
+            } else {
+              last_lips_.reset();
+            }
+          }
+        } catch (const std::exception&) {
+          // A frame the tracker refuses (size, type) shows without points.
+        }
+      }
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (tracked) live_points_ = std::move(points);
+    }
+    if (tracked) ++overlay_frames_;
+    if (lips) ++overlay_lip_frames_;
+    {
+      std::lock_guard<std::mutex> lock(overlay_mutex_);
+      overlay_pending_ = false;
+    }
+  }
+}
+
+std::vector<OverlayPoint> RecordPage::live_points() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return live_points_;
 }
 
 void RecordPage::ShowLatest() {
@@ -485,13 +569,14 @@ void RecordPage::UpdateCounters() {
       error_.clear();
     }
   }
-  counters_->setText(tr("%1 frames/s shown\n%2 frames captured, %3 dropped by the camera\n%4 "
-                        "recorded, %5 dropped by the recorder")
+  counters_->setText(tr("%1 frames/s shown, %6 overlaid\n%2 frames captured, %3 dropped by the "
+                        "camera\n%4 recorded, %5 dropped by the recorder")
                          .arg(fps_, 0, 'f', 1)
                          .arg(captured_.load())
                          .arg(camera_drops_.load())
                          .arg(frames_recorded())
-                         .arg(recorder_ ? recorder_->frames_dropped_by_recorder() : 0));
+                         .arg(recorder_ ? recorder_->frames_dropped_by_recorder() : 0)
+                         .arg(overlay_frames_.load()));
 }
 
 QString RecordPage::status() const { return status_->text(); }

@@ -3,10 +3,14 @@
 // measured frame rate and the drop counters (camera, recorder, preview); the current corpus
 // item shown large for the speaker; record, next, previous, retake. Nothing modal while
 // recording: capture runs on its own thread, frames go to capture::AsyncRecorder, and each
-// recording becomes a take in the session database when it stops.
+// recording becomes a take in the session database when it stops. The live bead and lip
+// overlay is computed on a thread of its own from the newest frame it can take (it skips
+// frames when it is slower than the camera), so it never delays capture or recording.
 #pragma once
 
+#include <array>
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <memory>
 #include <mutex>
@@ -14,7 +18,9 @@
 #include <vector>
 
 #include <QWidget>
+#include <opencv2/core.hpp>
 
+#include "calib/view_camera.h"
 #include "capture/frame_source.h"
 #include "gui/frame_overlay.h"
 #include "session/store.h"
@@ -33,7 +39,8 @@ class AsyncRecorder;
 }
 namespace artiface::tracking {
 class Tracker;
-}
+struct LipResult;
+}  // namespace artiface::tracking
 
 namespace artiface::gui {
 
@@ -70,10 +77,15 @@ class RecordPage : public QWidget {
   std::int64_t frames_recorded() const;
   std::int64_t camera_drops() const { return camera_drops_.load(); }
   std::int64_t preview_frames() const { return previewed_; }
+  /// Frames the live overlay tracked (beads, and the lips where the head frame was found).
+  std::int64_t overlay_frames() const { return overlay_frames_.load(); }
+  std::int64_t overlay_lip_frames() const { return overlay_lip_frames_.load(); }
   double measured_fps() const { return fps_; }
   /// True when the session has cameras, view regions and a bead layout: the preview then
   /// tracks the beads live and draws them.
   bool live_overlay() const { return tracker_ != nullptr; }
+  /// The overlay points shown now (beads and lip points, with their names).
+  std::vector<OverlayPoint> live_points() const;
   QString overlay_state() const { return QString::fromStdString(overlay_state_); }
   FrameView* view() const { return view_; }
   QString status() const;
@@ -84,6 +96,7 @@ class RecordPage : public QWidget {
 
  private:
   void CaptureLoop();
+  void OverlayLoop();
   void ShowLatest();
   void UpdateItem();
   void UpdateCounters();
@@ -98,13 +111,24 @@ class RecordPage : public QWidget {
   std::thread thread_;
   std::atomic<bool> running_{false}, stop_{false}, preview_pending_{false}, overlay_on_{true};
   std::atomic<std::int64_t> captured_{0}, camera_drops_{0};
-  std::mutex mutex_;  // guards latest_, recorder_, error_
+  mutable std::mutex mutex_;  // guards latest_, recorder_, error_, live_points_
   capture::Frame latest_;
   std::unique_ptr<capture::AsyncRecorder> recorder_;
   std::string error_;
   std::vector<OverlayPoint> live_points_;
-  std::mutex tracker_mutex_;  // guards tracker_ (used by the capture thread)
+  std::mutex tracker_mutex_;  // guards tracker_, lip state (used by the overlay thread)
   std::unique_ptr<tracking::Tracker> tracker_;
+  std::unique_ptr<tracking::LipResult> last_lips_;
+  std::array<calib::ViewCamera, 2> overlay_cameras_;
+  std::array<cv::Rect, 2> overlay_regions_;
+  // The overlay thread's input: the newest frame handed over by the capture thread.
+  std::thread overlay_thread_;
+  std::mutex overlay_mutex_;
+  std::condition_variable overlay_cv_;
+  cv::Mat overlay_image_;
+  std::int64_t overlay_seq_ = 0;
+  bool overlay_pending_ = false, overlay_stop_ = false;
+  std::atomic<std::int64_t> overlay_frames_{0}, overlay_lip_frames_{0};
   std::vector<std::string> marker_names_;
   std::string overlay_state_;
   std::int64_t record_first_seq_ = 0;

@@ -177,8 +177,8 @@ void BM_SourceRecording(benchmark::State& state) {
 }
 
 // The Record page's whole preview loop on a recording played as fast as it decodes: capture
-// thread (decode, and with arg 1 the live bead tracking), hand-over, conversion and drawing.
-// Counters: frames captured and frames drawn per second of wall time.
+// thread (decode), hand-over, conversion and drawing; with arg 1 the live bead and lip overlay
+// on its own thread. Counters: frames captured, drawn and overlaid per second of wall time.
 void BM_RecordPagePreview(benchmark::State& state) {
   for (auto _ : state) {
     gui::RecordPage page;
@@ -195,6 +195,8 @@ void BM_RecordPagePreview(benchmark::State& state) {
     const double s = static_cast<double>(t.nsecsElapsed()) / 1e9;
     state.counters["captured_fps"] = static_cast<double>(page.frames_captured()) / s;
     state.counters["shown_fps"] = static_cast<double>(page.preview_frames()) / s;
+    state.counters["overlay_fps"] = static_cast<double>(page.overlay_frames()) / s;
+    state.counters["lip_overlay_fps"] = static_cast<double>(page.overlay_lip_frames()) / s;
   }
 }
 

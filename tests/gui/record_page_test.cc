@@ -77,6 +77,20 @@ class RecordPageTest : public QObject {
       return n;
     };
     QVERIFY2(WaitFor([&] { return both() >= 15; }, 30000), qPrintable(QString::number(both())));
+    // And the lips: their 30 points, measured once the head frame is found, drawn in the
+    // front view (most of them in the profile view too).
+    auto lips = [&](int v) {
+      int n = 0;
+      for (const OverlayPoint& p : page->view()->points())
+        n += p.lip && p.px[static_cast<size_t>(v)];
+      return n;
+    };
+    QVERIFY2(WaitFor([&] { return lips(0) >= 25 && lips(1) >= 10; }, 30000),
+             qPrintable(QString("lip points drawn: front %1, profile %2 (%3 lip frames of %4)")
+                            .arg(lips(0))
+                            .arg(lips(1))
+                            .arg(page->overlay_lip_frames())
+                            .arg(page->overlay_frames())));
     QVERIFY(page->StartRecording().isEmpty());
     QVERIFY(page->recording());
     QVERIFY(WaitFor([&] { return page->frames_recorded() >= 5; }, 30000));
