@@ -78,6 +78,30 @@ RecordPage::RecordPage(QWidget* parent) : QWidget(parent) {
   drop_box_->setRange(0, 1000);
   drop_box_->setToolTip(tr("synthetic camera: drop one frame after every N (0: never)"));
   form->addRow(tr("Drop every"), drop_box_);
+  // A camera's format and controls, applied when it is opened (empty / "camera's": keep the
+  // camera's own setting). The frame rate above applies to cameras too.
+  pixel_format_edit_ = new QLineEdit;
+  pixel_format_edit_->setPlaceholderText(tr("camera's (e.g. Mono8, YUYV)"));
+  form->addRow(tr("Pixel format"), pixel_format_edit_);
+  width_box_ = new QSpinBox;
+  height_box_ = new QSpinBox;
+  for (QSpinBox* b : {width_box_, height_box_}) {
+    b->setRange(0, 16384);
+    b->setSpecialValueText(tr("camera's"));
+  }
+  form->addRow(tr("Width"), width_box_);
+  form->addRow(tr("Height"), height_box_);
+  exposure_box_ = new QDoubleSpinBox;
+  exposure_box_->setRange(0, 1e6);
+  exposure_box_->setDecimals(0);
+  exposure_box_->setSuffix(tr(" us"));
+  exposure_box_->setSpecialValueText(tr("camera's"));
+  form->addRow(tr("Exposure"), exposure_box_);
+  gain_box_ = new QDoubleSpinBox;
+  gain_box_->setRange(-1, 100);
+  gain_box_->setValue(-1);
+  gain_box_->setSpecialValueText(tr("camera's"));
+  form->addRow(tr("Gain"), gain_box_);
   preview_button_ = new QPushButton(tr("Start preview"));
   form->addRow(QString(), preview_button_);
   side->addLayout(form);
@@ -225,6 +249,27 @@ void RecordPage::SetUpTracker() {
                                     : "live bead and lip overlay (needs calibration and layout)"));
 }
 
+void RecordPage::SetCameraControls(const capture::CameraControls& c) {
+  pixel_format_edit_->setText(QString::fromStdString(c.pixel_format.value_or("")));
+  width_box_->setValue(c.width.value_or(0));
+  height_box_->setValue(c.height.value_or(0));
+  exposure_box_->setValue(c.exposure_us.value_or(0));
+  gain_box_->setValue(c.gain.value_or(-1));
+  if (c.fps) fps_box_->setValue(*c.fps);
+}
+
+capture::CameraControls RecordPage::camera_controls() const {
+  capture::CameraControls c;
+  const std::string pf = pixel_format_edit_->text().trimmed().toStdString();
+  if (!pf.empty()) c.pixel_format = pf;
+  if (width_box_->value() > 0) c.width = width_box_->value();
+  if (height_box_->value() > 0) c.height = height_box_->value();
+  if (exposure_box_->value() > 0) c.exposure_us = exposure_box_->value();
+  if (gain_box_->value() >= 0) c.gain = gain_box_->value();
+  c.fps = fps_box_->value();
+  return c;
+}
+
 QString RecordPage::session_path() const { return QString::fromStdString(db_path_); }
 
 QString RecordPage::StartSource(const QString& spec) {
@@ -232,6 +277,7 @@ QString RecordPage::StartSource(const QString& spec) {
   SourceOptions o;
   o.fps = fps_box_->value();
   o.drop_every = drop_box_->value();
+  o.controls = camera_controls();
   try {
     source_ = OpenSource(spec.toStdString(), o);
     source_->Start();

@@ -22,6 +22,7 @@
 
 #include "calib/view_camera.h"
 #include "capture/frame_source.h"
+#include "capture/live_camera.h"
 #include "gui/frame_overlay.h"
 #include "session/store.h"
 
@@ -56,8 +57,12 @@ class RecordPage : public QWidget {
   /// Opens (or creates) the session database; error or empty.
   QString OpenSession(const QString& path);
   QString session_path() const;
-  /// Opens a source by spec (gui/sources.h) and starts the preview; error or empty.
+  /// Opens a source by spec (gui/sources.h) and starts the preview; error or empty. For a
+  /// camera, the format and controls of the page's fields are applied (SetCameraControls).
   QString StartSource(const QString& spec);
+  /// Sets the page's camera fields (what the next StartSource of a camera applies).
+  void SetCameraControls(const capture::CameraControls& controls);
+  capture::CameraControls camera_controls() const;
   void StopSource();
   bool previewing() const { return running_.load(); }
 
@@ -144,6 +149,9 @@ class RecordPage : public QWidget {
   QLineEdit* file_edit_;
   QDoubleSpinBox* fps_box_;
   QSpinBox* drop_box_;
+  QLineEdit* pixel_format_edit_;
+  QSpinBox *width_box_, *height_box_;
+  QDoubleSpinBox *exposure_box_, *gain_box_;
   QPushButton* preview_button_;
   QLabel* format_;
   QCheckBox* overlay_box_;

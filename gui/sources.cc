@@ -64,7 +64,7 @@ std::unique_ptr<capture::FrameSource> OpenSource(const std::string& spec,
   }
   for (const char* prefix : {"v4l2:", "libcamera:", "gige:"}) {
     if (spec.rfind(prefix, 0) == 0) {
-      auto src = capture::OpenSource(spec);
+      auto src = capture::OpenSource(spec, options.controls);
       src->Open();
       return src;
     }

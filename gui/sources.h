@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "capture/frame_source.h"
+#include "capture/live_camera.h"
 
 namespace artiface::gui {
 
@@ -28,6 +29,10 @@ struct SourceOptions {
   double fps = 60;     // synthetic camera: frame rate, paced in real time
   int drop_every = 0;  // synthetic camera: drop one frame after every N (0: never)
   bool real_time = true;
+  /// Cameras (v4l2:, libcamera:, gige:): the format and controls applied when the camera is
+  /// opened; unset ones keep the camera's. A control the camera does not offer, or a value
+  /// out of its range, is an error naming the camera and the control.
+  capture::CameraControls controls;
 };
 
 /// Opens (but does not start) the source a spec names. Throws CaptureError naming the spec.

@@ -32,3 +32,9 @@ artiface_gui_test(model_page model_page_test.cc Artiface::model Artiface::format
 artiface_gui_test(label_page label_page_test.cc Artiface::synth Artiface::session Artiface::pipeline)
 artiface_gui_test(calibrate_page calibrate_page_test.cc Artiface::synth_calibration Artiface::session)
 artiface_gui_test(record_page record_page_test.cc Artiface::session Artiface::capture Artiface::synth)
+if(ARTIFACE_WITH_ARAVIS)
+  # Aravis's fake GigE camera on a private loopback (the test enters a network namespace
+  # before Qt starts; it skips, saying why, where that is not permitted).
+  artiface_gui_test(record_camera record_camera_test.cc Artiface::session Artiface::capture
+    Artiface::synth)
+endif()
