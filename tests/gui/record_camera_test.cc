@@ -14,6 +14,7 @@
 #include "capture/recording.h"
 #include "gui/record_page.h"
 #include "gui/sources.h"
+#include "screenshot_check.h"
 #include "session/store.h"
 #include "tests/capture/gige_scene_camera.h"
 
@@ -42,7 +43,8 @@ class RecordCameraTest : public QObject {
 
   bool network_ok_;
   std::string why_;
-  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "gui-record-camera";
+  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" /
+                  ("gui-record-camera" + testing::ScaleSuffix());
 
  private Q_SLOTS:
   void RecordsFromTheGigeCameraWithItsControls() {
