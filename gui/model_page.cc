@@ -1,5 +1,7 @@
 #include "gui/model_page.h"
 
+#include <exception>
+
 #include <QComboBox>
 #include <QFileDialog>
 #include <QGridLayout>
@@ -15,12 +17,11 @@
 #include <QVBoxLayout>
 #include <QtConcurrent/QtConcurrent>
 
-#include <exception>
-
 #include "formats/model_inputs.h"
 #include "formats/model_io.h"
 #include "gui/face_view.h"
 #include "model/nomogram.h"
+#include "model/transform.h"
 #include "report/plots.h"
 
 namespace artiface::gui {
@@ -60,7 +61,8 @@ ModelPage::ModelPage(QWidget* parent) : QWidget(parent) {
   auto* left = new QWidget;
   auto* left_layout = new QVBoxLayout(left);
   table_ = new QTableWidget(0, 5);
-  table_->setHorizontalHeaderLabels({tr("step"), tr("variance %"), tr("cumulative %"), tr("RMS"), tr("point dist")});
+  table_->setHorizontalHeaderLabels(
+      {tr("step"), tr("variance %"), tr("cumulative %"), tr("RMS"), tr("point dist")});
   table_->verticalHeader()->setVisible(false);
   table_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   table_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
@@ -72,6 +74,13 @@ ModelPage::ModelPage(QWidget* parent) : QWidget(parent) {
   left_layout->addWidget(table_, 2);
   left_layout->addWidget(new QLabel(tr("Correlations between parameters")));
   left_layout->addWidget(corr_, 1);
+  cross_corr_ = new QTableWidget(0, 0);
+  cross_corr_->horizontalHeader()->setSectionResizeMode(QHeaderView::ResizeToContents);
+  cross_corr_->setEditTriggers(QAbstractItemView::NoEditTriggers);
+  cross_label_ = new QLabel(tr("AV and MS correlation"));
+  cross_label_->setWordWrap(true);
+  left_layout->addWidget(cross_label_);
+  left_layout->addWidget(cross_corr_, 1);
   auto* exports = new QHBoxLayout;
   auto* save_model = new QPushButton(tr("Save model..."));
   auto* save_plots = new QPushButton(tr("Save plots..."));
@@ -101,14 +110,17 @@ ModelPage::ModelPage(QWidget* parent) : QWidget(parent) {
   top->addWidget(split, 1);
 
   connect(browse, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getOpenFileName(this, tr("Observation table"), {}, tr("CSV (*.csv)"));
+    const QString f =
+        QFileDialog::getOpenFileName(this, tr("Observation table"), {}, tr("CSV (*.csv)"));
     if (!f.isEmpty()) data_path_->setText(f);
   });
-  connect(recipe_, &QComboBox::currentIndexChanged, this, [this](int i) { recipe_file_->setEnabled(i == 2); });
+  connect(recipe_, &QComboBox::currentIndexChanged, this,
+          [this](int i) { recipe_file_->setEnabled(i == 2); });
   connect(build_, &QPushButton::clicked, this, &ModelPage::Build);
   connect(&watcher_, &QFutureWatcher<BuildResult>::finished, this, &ModelPage::OnBuilt);
   connect(save_model, &QPushButton::clicked, this, [this] {
-    const QString f = QFileDialog::getSaveFileName(this, tr("Save model"), {}, tr("Model (*.json)"));
+    const QString f =
+        QFileDialog::getSaveFileName(this, tr("Save model"), {}, tr("Model (*.json)"));
     if (!f.isEmpty()) {
       const QString err = SaveModel(f);
       status_->setText(err.isEmpty() ? tr("Saved %1").arg(f) : err);
@@ -138,6 +150,8 @@ void ModelPage::SetRecipe(const QString& recipe) {
 }
 
 bool ModelPage::building() const { return watcher_.isRunning(); }
+QString ModelPage::cross_status() const { return cross_label_->text(); }
+
 QString ModelPage::status() const { return status_->text(); }
 
 void ModelPage::Build() {
@@ -156,6 +170,19 @@ void ModelPage::Build() {
       r.model = std::make_shared<model::LinearModel>(model::BuildModel(in.obs, in.recipe.recipe));
       // 3D tables of the station are in mm unless a file says otherwise.
       r.model->unit = in.unit.empty() ? (in.obs.dim == 3 ? "mm" : "") : in.unit;
+      // The AV and MS models of the same table, and how their parameters correlate.
+      if (recipe == "av" || recipe == "ms") {
+        try {
+          const formats::ModelInputs other =
+              formats::LoadModelInputs(table_path, recipe == "av" ? "ms" : "av");
+          r.other = std::make_shared<model::LinearModel>(
+              model::BuildModel(other.obs, other.recipe.recipe));
+          r.cross = model::FitTransform(*r.model, *r.other, in.obs).correlations;
+        } catch (const std::exception& e) {
+          r.other.reset();
+          r.other_error = e.what();
+        }
+      }
     } catch (const std::exception& e) {
       r.error = e.what();
     }
@@ -175,6 +202,30 @@ void ModelPage::OnBuilt() {
   }
   model_ = std::move(r.model);
   ShowModel();
+  cross_corr_->clear();
+  if (r.other && r.cross.rows() == model_->num_params() &&
+      r.cross.cols() == r.other->num_params()) {
+    QStringList rows, cols;
+    for (const auto& p : model_->params) rows << QString::fromStdString(p.name);
+    for (const auto& p : r.other->params) cols << QString::fromStdString(p.name);
+    cross_corr_->setRowCount(static_cast<int>(r.cross.rows()));
+    cross_corr_->setColumnCount(static_cast<int>(r.cross.cols()));
+    cross_corr_->setVerticalHeaderLabels(rows);
+    cross_corr_->setHorizontalHeaderLabels(cols);
+    for (int a = 0; a < r.cross.rows(); ++a)
+      for (int b = 0; b < r.cross.cols(); ++b)
+        cross_corr_->setItem(a, b, new QTableWidgetItem(QString::number(r.cross(a, b), 'f', 2)));
+    cross_label_->setText(tr("AV and MS correlation: this model's parameters (rows) against the "
+                             "'%1' model's (columns), same table")
+                              .arg(QString::fromStdString(r.other->recipe_name)));
+  } else {
+    cross_corr_->setRowCount(0);
+    cross_corr_->setColumnCount(0);
+    cross_label_->setText(r.other_error.empty()
+                              ? tr("AV and MS correlation: with the built-in recipes only")
+                              : tr("AV and MS correlation: the other model does not build: %1")
+                                    .arg(QString::fromStdString(r.other_error)));
+  }
   const auto& last = model_->figures.back();
   status_->setText(tr("Model '%1': %2 observations, %3 parameters, %4 % of the variance, RMS %5 %6")
                        .arg(QString::fromStdString(model_->recipe_name))
@@ -191,9 +242,10 @@ void ModelPage::ShowModel() {
   table_->setRowCount(m.num_params());
   for (int q = 0; q < m.num_params(); ++q) {
     const auto& f = m.figures[static_cast<size_t>(q)];
-    const QString cells[5] = {QString::fromStdString(f.param), QString::number(f.variance_pct, 'f', 2),
-                              QString::number(f.cumulative_pct, 'f', 2), QString::number(f.cumulative_rms, 'f', 4),
-                              QString::number(f.cumulative_rms_point, 'f', 4)};
+    const QString cells[5] = {
+        QString::fromStdString(f.param), QString::number(f.variance_pct, 'f', 2),
+        QString::number(f.cumulative_pct, 'f', 2), QString::number(f.cumulative_rms, 'f', 4),
+        QString::number(f.cumulative_rms_point, 'f', 4)};
     for (int c = 0; c < 5; ++c) {
       auto* item = new QTableWidgetItem(cells[c]);
       if (c > 0) item->setTextAlignment(Qt::AlignRight | Qt::AlignVCenter);
@@ -208,7 +260,8 @@ void ModelPage::ShowModel() {
   corr_->setHorizontalHeaderLabels(names);
   corr_->setVerticalHeaderLabels(names);
   for (int a = 0; a < m.num_params(); ++a)
-    for (int b = 0; b < m.num_params(); ++b) corr_->setItem(a, b, new QTableWidgetItem(QString::number(corr(a, b), 'f', 2)));
+    for (int b = 0; b < m.num_params(); ++b)
+      corr_->setItem(a, b, new QTableWidgetItem(QString::number(corr(a, b), 'f', 2)));
 
   // Sliders, one per parameter.
   for (QSlider* s : sliders_) delete s;
@@ -239,8 +292,9 @@ void ModelPage::OnSlider() {
   for (int q = 0; q < model_->num_params(); ++q) {
     const double v = sliders_[static_cast<size_t>(q)]->value() / 100.0;
     p(q) = v * model_->params[static_cast<size_t>(q)].sd;
-    slider_labels_[static_cast<size_t>(q)]->setText(QString::fromStdString(model_->params[static_cast<size_t>(q)].name) +
-                                                    QString(" %1").arg(v, 0, 'f', 2));
+    slider_labels_[static_cast<size_t>(q)]->setText(
+        QString::fromStdString(model_->params[static_cast<size_t>(q)].name) +
+        QString(" %1").arg(v, 0, 'f', 2));
   }
   const Eigen::VectorXd x = model_->Synthesize(p);
   for (FaceView* v : views_) v->SetConfiguration(x);

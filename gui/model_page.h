@@ -42,6 +42,10 @@ class ModelPage : public QWidget {
   const model::LinearModel* model() const { return model_.get(); }
   QTableWidget* table() const { return table_; }
   QTableWidget* correlations() const { return corr_; }
+  /// With the built-in recipes: the correlations between this model's parameters (rows) and
+  /// the other built-in model's (AV and MS, columns), built on the same table.
+  QTableWidget* cross_correlations() const { return cross_corr_; }
+  QString cross_status() const;
   int num_sliders() const { return static_cast<int>(sliders_.size()); }
   QSlider* slider(int k) const { return sliders_.at(static_cast<size_t>(k)); }
   FaceView* view(int k) const { return views_.at(static_cast<size_t>(k)); }
@@ -60,6 +64,10 @@ class ModelPage : public QWidget {
   struct BuildResult {
     std::shared_ptr<model::LinearModel> model;
     std::string error;
+    // The other built-in recipe ("ms" for "av" and back) on the same table, if it builds.
+    std::shared_ptr<model::LinearModel> other;
+    Eigen::MatrixXd cross;  // this model's parameters x the other's (Pearson)
+    std::string other_error;
   };
   void OnBuilt();
   void ShowModel();
@@ -73,6 +81,8 @@ class ModelPage : public QWidget {
   QLabel* status_;
   QTableWidget* table_;
   QTableWidget* corr_;
+  QTableWidget* cross_corr_;
+  QLabel* cross_label_;
   QGridLayout* slider_grid_;
   QWidget* slider_box_;
   std::vector<QSlider*> sliders_;

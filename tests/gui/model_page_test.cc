@@ -2,6 +2,8 @@
 // move a slider, take screenshots and check they are neither blank nor clipped.
 #include "gui/model_page.h"
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include <QApplication>
@@ -76,6 +78,18 @@ class ModelPageTest : public QObject {
     }
     QCOMPARE(page->num_sliders(), 6);
     QCOMPARE(page->correlations()->rowCount(), 6);
+    // The AV and MS correlation: the AV model's 6 parameters against the MS model's, built on
+    // the same table; the jaw parameters of both are the same articulator (|r| near 1).
+    QTableWidget* cross = page->cross_correlations();
+    QVERIFY2(cross->rowCount() == 6 && cross->columnCount() >= 5, qPrintable(page->cross_status()));
+    QCOMPARE(cross->verticalHeaderItem(0)->text(), QString("jaw1"));
+    double best_jaw = 0;
+    for (int c = 0; c < cross->columnCount(); ++c) {
+      const double r = cross->item(0, c)->text().toDouble();
+      QVERIFY(r >= -1.0 && r <= 1.0);
+      best_jaw = std::max(best_jaw, std::abs(r));
+    }
+    QVERIFY2(best_jaw > 0.9, qPrintable(QString::number(best_jaw)));
     const QImage before = page->view(1)->grab().toImage();
     page->slider(0)->setValue(300);  // jaw1 at +3 sd
     QApplication::processEvents();
