@@ -45,6 +45,9 @@ ModelPage::ModelPage(QWidget* parent) : QWidget(parent) {
   inputs->addWidget(recipe_);
   inputs->addWidget(recipe_file_, 2);
   inputs->addWidget(build_);
+  cancel_ = new QPushButton(tr("Cancel"));
+  cancel_->setEnabled(false);
+  inputs->addWidget(cancel_);
   top->addLayout(inputs);
 
   progress_ = new QProgressBar;
@@ -117,6 +120,7 @@ ModelPage::ModelPage(QWidget* parent) : QWidget(parent) {
   connect(recipe_, &QComboBox::currentIndexChanged, this,
           [this](int i) { recipe_file_->setEnabled(i == 2); });
   connect(build_, &QPushButton::clicked, this, &ModelPage::Build);
+  connect(cancel_, &QPushButton::clicked, this, &ModelPage::Cancel);
   connect(&watcher_, &QFutureWatcher<BuildResult>::finished, this, &ModelPage::OnBuilt);
   connect(save_model, &QPushButton::clicked, this, [this] {
     const QString f =
@@ -160,6 +164,8 @@ void ModelPage::Build() {
   const std::string recipe = recipe_->currentIndex() == 2 ? recipe_file_->text().toStdString()
                                                           : recipe_->currentText().toStdString();
   build_->setEnabled(false);
+  cancel_->setEnabled(true);
+  cancelled_ = false;
   progress_->setRange(0, 0);  // busy
   status_->setText(tr("Building..."));
   // The work runs on a pool thread; nothing it throws reaches the event loop.
@@ -190,11 +196,25 @@ void ModelPage::Build() {
   }));
 }
 
+void ModelPage::Cancel() {
+  if (!building()) return;
+  cancelled_ = true;
+  cancel_->setEnabled(false);
+  status_->setText(tr("Cancelling..."));
+}
+
 void ModelPage::OnBuilt() {
   BuildResult r = watcher_.result();
   build_->setEnabled(true);
+  cancel_->setEnabled(false);
   progress_->setRange(0, 1);
   progress_->setValue(1);
+  if (cancelled_) {
+    cancelled_ = false;
+    status_->setText(tr("Build cancelled; the model shown is unchanged"));
+    Q_EMIT BuildFailed(QStringLiteral("cancelled"));
+    return;
+  }
   if (!r.model) {
     status_->setText(tr("Could not build the model: %1").arg(QString::fromStdString(r.error)));
     Q_EMIT BuildFailed(QString::fromStdString(r.error));

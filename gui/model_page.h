@@ -38,6 +38,9 @@ class ModelPage : public QWidget {
   /// Starts building in the background; ModelBuilt or BuildFailed follows.
   void Build();
   bool building() const;
+  /// Abandons the build under way: its result is discarded when it arrives (the model core
+  /// has no cancellation point; a build takes about a second), BuildFailed("cancelled").
+  void Cancel();
 
   const model::LinearModel* model() const { return model_.get(); }
   QTableWidget* table() const { return table_; }
@@ -77,6 +80,8 @@ class ModelPage : public QWidget {
   QComboBox* recipe_;
   QLineEdit* recipe_file_;
   QPushButton* build_;
+  QPushButton* cancel_;
+  bool cancelled_ = false;
   QProgressBar* progress_;
   QLabel* status_;
   QTableWidget* table_;

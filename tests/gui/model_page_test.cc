@@ -113,6 +113,26 @@ class ModelPageTest : public QObject {
     QVERIFY(page.status().contains("/nonexistent/table.csv"));
     QVERIFY(page.model() == nullptr);
   }
+
+  void ACancelledBuildLeavesTheModelAlone() {
+    ModelPage page;
+    page.SetDataPath(QString::fromStdString((dir_ / "table.csv").string()));
+    page.SetRecipe("av");
+    QSignalSpy failed(&page, &ModelPage::BuildFailed);
+    QSignalSpy built(&page, &ModelPage::ModelBuilt);
+    page.Build();
+    QVERIFY(page.building());
+    page.Cancel();
+    QVERIFY(failed.wait(30000));
+    QCOMPARE(failed.at(0).at(0).toString(), QString("cancelled"));
+    QCOMPARE(built.size(), 0);
+    QVERIFY(page.model() == nullptr);
+    QVERIFY(page.status().contains("cancelled"));
+    // And the page builds again afterwards.
+    page.Build();
+    QVERIFY(built.wait(30000));
+    QVERIFY(page.model() != nullptr);
+  }
 };
 
 }  // namespace artiface::gui
