@@ -27,6 +27,7 @@
 #include "gui/label_page.h"
 #include "gui/sources.h"
 #include "synth/scene.h"
+#include "tracking/geometry.h"
 #include "tracking/layout.h"
 #include "tracking/lips.h"
 #include "tracking/tracker.h"
@@ -228,14 +229,42 @@ void RecordPage::SetUpTracker() {
       for (size_t v = 0; v < 2; ++v)
         regions[v] =
             cv::Rect(g.regions[v].x, g.regions[v].y, g.regions[v].width, g.regions[v].height);
-      // The cold start projects the layout at the synthetic scene's rest pose; the beads are
-      // then followed in the image (a real station will start from a labelled frame).
-      tracker = std::make_unique<tracking::Tracker>(*g.cameras, regions, layout,
-                                                    synth::DefaultWorldFromHead());
+      // The start: the session's most recent initial labelling (the clicks on a take's first
+      // frame, from the Label page), whose references give the head pose; the speaker sits
+      // where they sat then, near enough for the tracker to find the beads again. Without
+      // one, the layout projected at the synthetic scene's rest pose (right for the synthetic
+      // camera only).
+      std::vector<tracking::MarkerImages> clicks;
+      std::string start_from;
+      const auto takes = store_->Takes();
+      for (auto t = takes.rbegin(); t != takes.rend() && clicks.empty(); ++t) {
+        const std::vector<session::MarkerLabel> labels = store_->TakeLabels(t->id);
+        if (labels.empty()) continue;
+        std::vector<tracking::MarkerImages> c(layout.markers.size());
+        for (const session::MarkerLabel& l : labels) {
+          const int i = layout.IndexOf(l.marker);
+          if (i >= 0 && (l.view == 0 || l.view == 1))
+            c[static_cast<size_t>(i)].image_px[static_cast<size_t>(l.view)] =
+                Eigen::Vector2d(l.x, l.y);
+        }
+        if (!tracking::ComputeFrameGeometry(*g.cameras, layout, c).head_valid) continue;
+        clicks = std::move(c);
+        start_from = "the labelling of take " + std::to_string(t->id);
+      }
+      calib::Rigid3 start = synth::DefaultWorldFromHead();
+      if (!clicks.empty())
+        start = tracking::ComputeFrameGeometry(*g.cameras, layout, clicks).world_from_head;
+      tracker = std::make_unique<tracking::Tracker>(*g.cameras, regions, layout, start);
+      if (!clicks.empty()) {
+        tracker->SetInitialImages(clicks);
+      } else {
+        start_from = "the synthetic scene's rest pose (no labelled take in the session)";
+      }
       std::lock_guard<std::mutex> lock(tracker_mutex_);
       overlay_cameras_ = *g.cameras;
       overlay_regions_ = regions;
-      overlay_state_ = "live overlay: cameras from the " + g.cameras_from;
+      overlay_state_ =
+          "live overlay: cameras from the " + g.cameras_from + ", started from " + start_from;
     } catch (const std::exception& e) {
       overlay_state_ = std::string("no live overlay: ") + e.what();
     }

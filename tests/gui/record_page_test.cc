@@ -3,6 +3,7 @@
 // every frame readable. Also the window's remembered state.
 #include "gui/record_page.h"
 
+#include <cmath>
 #include <filesystem>
 
 #include <QApplication>
@@ -129,6 +130,43 @@ class RecordPageTest : public QObject {
     QCOMPARE(w.label_page()->num_takes(), 3);
     w.tabs()->setCurrentIndex(2);
     w.SaveState();
+  }
+
+  void StartsTheOverlayFromALabelledTake() {
+    // After the first test: label the first take's first frame (as the Label page does) with
+    // the synthetic camera's truth, rounded to the pixel; the overlay starts from it.
+    const QString db = QString::fromStdString((dir_ / "s.db").string());
+    {
+      session::SessionStore s(db.toStdString());
+      const synth::SceneRenderer scene(synth::DefaultRig(), synth::DefaultBeadLayout(),
+                                       synth::SceneOptions{});
+      std::vector<std::string> items;
+      for (const auto& it : synth::ReferenceCorpus()) items.push_back(it.id);
+      const auto session = synth::GenerateSession(items, 60, 1);
+      const synth::FrameTruth first = scene.Truth(0, session[0]);
+      std::vector<session::MarkerLabel> labels;
+      for (const auto& p : first.points) {
+        if (!p.drawn) continue;
+        for (int v = 0; v < 2; ++v)
+          if (p.visible[v])
+            labels.push_back(
+                {p.name, v, std::round(p.image_px[v].x()), std::round(p.image_px[v].y())});
+      }
+      s.SetTakeLabels(s.Takes().front().id, labels);
+    }
+    RecordPage page;
+    QVERIFY(page.OpenSession(db).isEmpty());
+    QVERIFY2(page.live_overlay(), qPrintable(page.overlay_state()));
+    QVERIFY2(page.overlay_state().contains("the labelling of take"),
+             qPrintable(page.overlay_state()));
+    QVERIFY2(page.StartSource("synthetic").isEmpty(), qPrintable(page.status()));
+    auto both = [&] {
+      int n = 0;
+      for (const OverlayPoint& p : page.live_points()) n += p.px[0] && p.px[1];
+      return n;
+    };
+    QVERIFY2(WaitFor([&] { return both() >= 15; }, 30000), qPrintable(QString::number(both())));
+    page.StopSource();
   }
 
   void TheWindowRemembersItsState() {
