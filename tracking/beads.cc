@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -140,6 +141,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   Eigen::MatrixXd sharp(side, side), tmp(side, side), model(side, side);
   auto render = [&](const Vec7& p) {
     const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
+    const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
     // With a known lamp direction, p(4) is the light's strength along it (p(5), p(6) unused).
     const Eigen::Vector3d light =
         known_light ? Eigen::Vector3d(p(4) * *known_light) : Eigen::Vector3d(p(4), p(5), p(6));
@@ -155,7 +157,9 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
             // ramped linearly across the cell, so that the model is continuous in the centre
             // and the radius (a binary test would make it piecewise constant, and its
             // numeric derivatives zero or spikes).
-            const double dist = std::sqrt(dx * dx + dy * dy);
+            const double dist2 = dx * dx + dy * dy;
+            if (dist2 >= r_out2) continue;  // beyond the ramp: no share
+            const double dist = std::sqrt(dist2);
             const double w = std::clamp((r - dist) * kSs + 0.5, 0.0, 1.0);
             if (w <= 0) continue;
             const double d2 = std::min(dist * dist / (r * r), 1.0 - 1e-9);
@@ -550,56 +554,71 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
     hs = best_excess;
   }
-  const int np = model_highlight ? 7 : 4;
   bool ok = true;
-  for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
-    Eigen::Matrix<double, 7, 7> jtj = Eigen::Matrix<double, 7, 7>::Zero();
-    Eigen::Matrix<double, 7, 1> jtr = Eigen::Matrix<double, 7, 1>::Zero();
-    double ss = 0;
-    for (const EdgePixel& e : band) {
-      const double dx = e.x - c.x(), dy = e.y - c.y();
-      const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
-      const double z = (r - d) * inv_sigma;
-      const double a = NormalCdf(z);
-      const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
-      double model = (1 - a) * kb * e.chroma_level;
-      const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
-      Eigen::Matrix<double, 7, 1> j = Eigen::Matrix<double, 7, 1>::Zero();
-      j.head<4>() << g * dx / d, g * dy / d, g, (1 - a) * e.chroma_level;
-      if (model_highlight) {
-        const double hx = e.x - hc.x(), hy = e.y - hc.y();
-        const double spot = std::exp(-0.5 * (hx * hx + hy * hy) * h_inv_var);
-        model += hs * spot;
-        j(4) = spot;
-        j(5) = hs * spot * hx * h_inv_var;
-        j(6) = hs * spot * hy * h_inv_var;
+  // One Gauss-Newton run with N parameters (4: the disc; 7: and the highlight), in fixed-size
+  // matrices (the 4-parameter case runs for most beads and is the one to keep fast).
+  auto gauss_newton = [&]<int N>(std::integral_constant<int, N>) {
+    using Vec = Eigen::Matrix<double, N, 1>;
+    using Mat = Eigen::Matrix<double, N, N>;
+    for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
+      Mat jtj = Mat::Zero();
+      Vec jtr = Vec::Zero();
+      double ss = 0;
+      for (const EdgePixel& e : band) {
+        const double dx = e.x - c.x(), dy = e.y - c.y();
+        const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+        const double z = (r - d) * inv_sigma;
+        const double a = NormalCdf(z);
+        const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
+        double model = (1 - a) * kb * e.chroma_level;
+        const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
+        Vec j;
+        j(0) = g * dx / d;
+        j(1) = g * dy / d;
+        j(2) = g;
+        j(3) = (1 - a) * e.chroma_level;
+        if constexpr (N == 7) {
+          const double hx = e.x - hc.x(), hy = e.y - hc.y();
+          const double spot = std::exp(-0.5 * (hx * hx + hy * hy) * h_inv_var);
+          model += hs * spot;
+          j(4) = spot;
+          j(5) = hs * spot * hx * h_inv_var;
+          j(6) = hs * spot * hy * h_inv_var;
+        }
+        const double res = e.s_chroma - model;
+        jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j);
+        jtr += j * res;
+        ss += res * res;
       }
-      const double res = e.s_chroma - model;
-      jtj += j * j.transpose();
-      jtr += j * res;
-      ss += res * res;
+      rms = std::sqrt(ss / static_cast<double>(band.size())) / std::max(1.0, out.contrast_grey);
+      if constexpr (N == 7) {
+        // Marquardt damping on the highlight's centre: undetermined while hs is near 0.
+        for (int k = 5; k < 7; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
+      }
+      const Vec step = jtj.template selfadjointView<Eigen::Lower>().ldlt().solve(jtr);
+      if (!step.allFinite()) {
+        ok = false;
+        break;
+      }
+      c += step.template head<2>();
+      r += step(2);
+      kb += step(3);
+      if constexpr (N == 7) {
+        hs = std::max(0.0, hs + step(4));
+        hc += step.template segment<2>(5);
+        if ((hc - c).norm() > r) hc = c + (hc - c).normalized() * r;  // the spot is on the bead
+      }
+      if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
+        ok = false;
+        break;
+      }
+      if (step.template head<3>().norm() < 1e-4) break;
     }
-    rms = std::sqrt(ss / static_cast<double>(band.size())) / std::max(1.0, out.contrast_grey);
-    // Marquardt damping on the highlight's centre: it is undetermined while hs is near 0.
-    for (int k = 5; k < np; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
-    const Eigen::VectorXd step = jtj.topLeftCorner(np, np).ldlt().solve(jtr.head(np));
-    if (!step.allFinite()) {
-      ok = false;
-      break;
-    }
-    c += step.head<2>();
-    r += step(2);
-    kb += step(3);
-    if (model_highlight) {
-      hs = std::max(0.0, hs + step(4));
-      hc += step.segment<2>(5);
-      if ((hc - c).norm() > r) hc = c + (hc - c).normalized() * r;  // the spot lies on the bead
-    }
-    if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
-      ok = false;
-      break;
-    }
-    if (step.head<3>().norm() < 1e-4) break;
+  };
+  if (model_highlight) {
+    gauss_newton(std::integral_constant<int, 7>{});
+  } else {
+    gauss_newton(std::integral_constant<int, 4>{});
   }
   out.centre_px = c + Eigen::Vector2d(window.x, window.y);
   out.radius_px = r;

@@ -71,10 +71,13 @@ void Report(benchmark::State& state, double seconds, int64_t frames) {
 }
 
 // state.range(0): 1 = the shaded-sphere fit where the chroma contrast is low (front view),
-// 0 = the chroma fit only.
+// 0 = the chroma fit only, 2 = as 1 and every locked-on bead refined by its shading with each
+// view's lamp (TrackerOptions::estimate_light; the lamps are estimated on the first frame,
+// before the timing starts).
 TrackerOptions OptionsFor(const benchmark::State& state) {
   TrackerOptions options;
   options.shaded_fit = {state.range(0) != 0, false};
+  options.estimate_light = state.range(0) == 2;
   return options;
 }
 
@@ -96,7 +99,7 @@ void BM_TrackLockedOn(benchmark::State& state) {
   }
   Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
-BENCHMARK(BM_TrackLockedOn)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_TrackLockedOn)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
 
 void BM_TrackColdStart(benchmark::State& state) {
   cv::setNumThreads(1);
