@@ -481,12 +481,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
   const Eigen::Vector3d bg_c = plane.row(2).transpose();
   out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
-  // With the view's lamp direction known: the shaded sphere in brightness, from `start`.
-  auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
-    const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
-    const SphereFit s =
-        FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
-                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view);
+  // A shaded-sphere fit as a measurement, if it passes the checks (its core's contrast
+  // against the background too, where `need_contrast`).
+  auto sphere_measurement = [&](const SphereFit& s, const Eigen::Vector2d& start,
+                                bool need_contrast) -> std::optional<BeadMeasurement> {
     if (!s.ok) return std::nullopt;
     BeadMeasurement b;
     b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
@@ -494,13 +492,23 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     b.rms_residual = s.rms;
     b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
     b.used_brightness = true;
-    if (b.radius_px >= opt.min_radius_ratio * r0 && b.radius_px <= opt.max_radius_ratio * r0 &&
-        b.rms_residual <= opt.max_rms_residual &&
-        (b.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
-      b.status = BeadStatus::kFound;
-      return b;
-    }
-    return std::nullopt;
+    if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
+        b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
+        b.rms_residual > opt.max_rms_residual ||
+        (b.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1)
+      return std::nullopt;
+    b.status = BeadStatus::kFound;
+    return b;
+  };
+  // With the view's lamp direction known: the shaded sphere in brightness, from `start`. (The
+  // core's contrast is not required: lit from behind, most of a white bead is as dark as the
+  // skin around it, and its lit rim carries the fit.)
+  auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
+    const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
+    return sphere_measurement(
+        FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
+                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view),
+        start, false);
   };
   if (prior.light_in_view && prior.light_in_view->z() < 0 &&
       out.contrast_grey < opt.min_chroma_contrast_grey) {
@@ -514,19 +522,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // rim, as in the mirror's view) biases it toward the light.
     const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
                                         opt.specular_exponent, opt.sphere_iterations);
-    if (s.ok && s.front_lit) {
-      BeadMeasurement b;
-      b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
-      b.radius_px = s.radius_px;
-      b.rms_residual = s.rms;
-      b.contrast_grey = std::abs(f_core_estimate(c) - plane(2, 0));
-      b.used_brightness = true;
-      if (b.contrast_grey >= opt.min_contrast_grey && b.radius_px >= opt.min_radius_ratio * r0 &&
-          b.radius_px <= opt.max_radius_ratio * r0 && b.rms_residual <= opt.max_rms_residual &&
-          (b.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
-        b.status = BeadStatus::kFound;
-        return b;
-      }
+    if (s.front_lit) {
+      if (auto b = sphere_measurement(s, c, true)) return *b;
     }
   }
   if (out.contrast_grey < opt.min_contrast_grey) {

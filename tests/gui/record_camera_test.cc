@@ -31,16 +31,6 @@ class RecordCameraTest : public QObject {
       : network_ok_(network_ok), why_(std::move(why)) {}
 
  private:
-  static bool WaitFor(const std::function<bool()>& done, int ms) {
-    QElapsedTimer t;
-    t.start();
-    while (!done()) {
-      if (t.elapsed() > ms) return false;
-      QTest::qWait(10);
-    }
-    return true;
-  }
-
   bool network_ok_;
   std::string why_;
   fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" /
@@ -82,10 +72,10 @@ class RecordCameraTest : public QObject {
     QCOMPARE(back.width.value_or(0), 640);
     QCOMPARE(back.gain.value_or(-1), 2.0);
     QVERIFY2(page.StartSource("gige:127.0.0.1").isEmpty(), qPrintable(page.status()));
-    QVERIFY(WaitFor([&] { return page.preview_frames() >= 5; }, 30000));
-    QVERIFY(WaitFor([&] { return page.measured_fps() > 0; }, 5000));
+    QVERIFY(testing::WaitFor([&] { return page.preview_frames() >= 5; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page.measured_fps() > 0; }, 5000));
     QVERIFY2(page.StartRecording().isEmpty(), qPrintable(page.status()));
-    QVERIFY(WaitFor([&] { return page.frames_recorded() >= 20; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page.frames_recorded() >= 20; }, 30000));
     QVERIFY2(page.StopRecording().isEmpty(), qPrintable(page.status()));
     const std::int64_t drops = page.camera_drops();
     page.StopSource();

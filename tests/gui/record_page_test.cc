@@ -34,16 +34,6 @@ class RecordPageTest : public QObject {
       fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / ("gui-record" + testing::ScaleSuffix());
   fs::path shots_ = fs::path(ARTIFACE_BINARY_DIR) / "screenshots";
 
-  static bool WaitFor(const std::function<bool()>& done, int ms) {
-    QElapsedTimer t;
-    t.start();
-    while (!done()) {
-      if (t.elapsed() > ms) return false;
-      QTest::qWait(10);
-    }
-    return true;
-  }
-
  private Q_SLOTS:
   void initTestCase() {
     QSettings("Artiface", "Studio").clear();
@@ -70,14 +60,15 @@ class RecordPageTest : public QObject {
     QVERIFY2(page->live_overlay(), qPrintable(page->overlay_state()));
     QCOMPARE(page->item_code(), QString("i"));
     QVERIFY2(page->StartSource("synthetic").isEmpty(), qPrintable(page->status()));
-    QVERIFY(WaitFor([&] { return page->preview_frames() >= 3; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page->preview_frames() >= 3; }, 30000));
     // Beads found in both views and drawn (the layout has 38 markers).
     auto both = [&] {
       int n = 0;
       for (const OverlayPoint& p : page->view()->points()) n += p.px[0] && p.px[1];
       return n;
     };
-    QVERIFY2(WaitFor([&] { return both() >= 15; }, 30000), qPrintable(QString::number(both())));
+    QVERIFY2(testing::WaitFor([&] { return both() >= 15; }, 30000),
+             qPrintable(QString::number(both())));
     // And the lips: their 30 points, measured once the head frame is found, drawn in the
     // front view (most of them in the profile view too).
     auto lips = [&](int v) {
@@ -86,7 +77,7 @@ class RecordPageTest : public QObject {
         n += p.lip && p.px[static_cast<size_t>(v)];
       return n;
     };
-    QVERIFY2(WaitFor([&] { return lips(0) >= 25 && lips(1) >= 10; }, 30000),
+    QVERIFY2(testing::WaitFor([&] { return lips(0) >= 25 && lips(1) >= 10; }, 30000),
              qPrintable(QString("lip points drawn: front %1, profile %2 (%3 lip frames of %4)")
                             .arg(lips(0))
                             .arg(lips(1))
@@ -94,16 +85,16 @@ class RecordPageTest : public QObject {
                             .arg(page->overlay_frames())));
     QVERIFY(page->StartRecording().isEmpty());
     QVERIFY(page->recording());
-    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 5; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page->frames_recorded() >= 5; }, 30000));
     QSignalSpy added(page, &RecordPage::TakeAdded);
     QVERIFY2(page->StopRecording().isEmpty(), qPrintable(page->status()));
     QCOMPARE(added.size(), 1);
     page->NextItem();
     QCOMPARE(page->item_code(), QString("e"));
     QVERIFY(page->StartRecording().isEmpty());
-    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
     QVERIFY(page->Retake().isEmpty());  // stops take 1 of "e", starts take 2
-    QVERIFY(WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
+    QVERIFY(testing::WaitFor([&] { return page->frames_recorded() >= 3; }, 30000));
     QVERIFY(page->StopRecording().isEmpty());
     QApplication::processEvents();
     const QImage shot = w.grab().toImage();
@@ -165,7 +156,8 @@ class RecordPageTest : public QObject {
       for (const OverlayPoint& p : page.live_points()) n += p.px[0] && p.px[1];
       return n;
     };
-    QVERIFY2(WaitFor([&] { return both() >= 15; }, 30000), qPrintable(QString::number(both())));
+    QVERIFY2(testing::WaitFor([&] { return both() >= 15; }, 30000),
+             qPrintable(QString::number(both())));
     page.StopSource();
   }
 
@@ -195,7 +187,7 @@ class RecordPageTest : public QObject {
     const auto takes = s.Takes();
     RecordPage page;
     QVERIFY(page.StartSource(QString::fromStdString("file:" + takes[0].video_path)).isEmpty());
-    QVERIFY(WaitFor([&] { return !page.previewing(); }, 30000));
+    QVERIFY(testing::WaitFor([&] { return !page.previewing(); }, 30000));
     QCOMPARE(page.frames_captured(), static_cast<std::int64_t>(takes[0].frame_count));
   }
 };

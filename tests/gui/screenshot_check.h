@@ -1,13 +1,16 @@
 // Checks shared by the page tests: a screenshot is neither blank nor clipped.
 #pragma once
 
+#include <functional>
 #include <string>
 
 #include <QApplication>
+#include <QElapsedTimer>
 #include <QImage>
 #include <QPushButton>
 #include <QSet>
 #include <QString>
+#include <QTest>
 #include <QWidget>
 
 namespace artiface::gui::testing {
@@ -55,5 +58,16 @@ inline std::string ScaleSuffix() {
 }
 /// "<page>.png", or "<page>-<factor>x.png" in the high-DPI run.
 inline std::string ShotName(const std::string& page) { return page + ScaleSuffix() + ".png"; }
+
+/// Runs the event loop until `done()` or `ms` milliseconds have passed; whether it was done.
+inline bool WaitFor(const std::function<bool()>& done, int ms) {
+  QElapsedTimer t;
+  t.start();
+  while (!done()) {
+    if (t.elapsed() > ms) return false;
+    QTest::qWait(10);
+  }
+  return true;
+}
 
 }  // namespace artiface::gui::testing
