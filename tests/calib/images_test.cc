@@ -239,14 +239,36 @@ TEST(RenderedSequence, DotObjectMeetsTheTargets) {
   // The second pass removes most of the centroids' bias (pixel area, oblique circles): what is
   // left is of the order of the renderer's own sampling error.
   for (int v = 0; v < 2; ++v) {
-    std::printf("dots %s view: centroid bias (noise-free vs truth) %.4f px, after the second "
-                "pass %.4f px\n",
-                ViewName(static_cast<View>(v)), run.dots_bias_first_px[v],
-                run.dots_bias_second_px[v]);
+    std::printf(
+        "dots %s view: centroid bias (noise-free vs truth) %.4f px, after the second "
+        "pass %.4f px\n",
+        ViewName(static_cast<View>(v)), run.dots_bias_first_px[v], run.dots_bias_second_px[v]);
     EXPECT_LT(run.dots_bias_second_px[v], 0.5 * run.dots_bias_first_px[v]) << v;
   }
   // Seeds were off by up to 1 px: every snapped dot is far closer to the truth.
   EXPECT_LT(run.result.mirror.rms_px[0], 0.05);
+}
+
+/// A 6-frame synthetic sequence written to `dir`/seq (its images in seq/images) and the
+/// calibration job that reads it.
+CalibrateJob WriteJob(const std::filesystem::path& dir, DetectionKind kind) {
+  synth::CalibrationSceneOptions o;
+  o.kind = kind;
+  o.num_frames = 6;
+  synth::WriteCalibrationSequence(dir / "seq", synth::MakeCalibrationScene(o), o);
+  std::filesystem::create_directories(dir / "seq" / "images");
+  for (const auto& e : std::filesystem::directory_iterator(dir / "seq")) {
+    if (e.path().extension() == ".png") {
+      std::filesystem::rename(e.path(), dir / "seq" / "images" / e.path().filename());
+    }
+  }
+  CalibrateJob j;
+  j.rig = dir / "seq" / "rig.json";
+  j.object = dir / "seq" / "object.txt";
+  if (kind == DetectionKind::kDots) j.seeds = dir / "seq" / "seeds.txt";
+  j.images = dir / "seq" / "images";
+  j.out = dir / "calib.json";
+  return j;
 }
 
 class JobTest : public ::testing::Test {
@@ -257,20 +279,7 @@ class JobTest : public ::testing::Test {
         ("artiface_calib_job_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()) +
          "_" + ::testing::UnitTest::GetInstance()->current_test_info()->name());
     std::filesystem::remove_all(dir_);
-    synth::CalibrationSceneOptions o;
-    o.kind = DetectionKind::kAruco;
-    o.num_frames = 6;
-    synth::WriteCalibrationSequence(dir_ / "seq", synth::MakeCalibrationScene(o), o);
-    std::filesystem::create_directories(dir_ / "seq" / "images");
-    for (const auto& e : std::filesystem::directory_iterator(dir_ / "seq")) {
-      if (e.path().extension() == ".png") {
-        std::filesystem::rename(e.path(), dir_ / "seq" / "images" / e.path().filename());
-      }
-    }
-    job_.rig = dir_ / "seq" / "rig.json";
-    job_.object = dir_ / "seq" / "object.txt";
-    job_.images = dir_ / "seq" / "images";
-    job_.out = dir_ / "calib.json";
+    job_ = WriteJob(dir_, DetectionKind::kAruco);
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
 
@@ -306,22 +315,7 @@ TEST(DotsJob, SecondPassRunsAndTheFileIsWritten) {
                    ("artiface_calib_dots_job_" +
                     std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
   std::filesystem::remove_all(dir);
-  synth::CalibrationSceneOptions o;
-  o.kind = DetectionKind::kDots;
-  o.num_frames = 6;
-  synth::WriteCalibrationSequence(dir / "seq", synth::MakeCalibrationScene(o), o);
-  std::filesystem::create_directories(dir / "seq" / "images");
-  for (const auto& e : std::filesystem::directory_iterator(dir / "seq")) {
-    if (e.path().extension() == ".png") {
-      std::filesystem::rename(e.path(), dir / "seq" / "images" / e.path().filename());
-    }
-  }
-  CalibrateJob j;
-  j.rig = dir / "seq" / "rig.json";
-  j.object = dir / "seq" / "object.txt";
-  j.seeds = dir / "seq" / "seeds.txt";
-  j.images = dir / "seq" / "images";
-  j.out = dir / "calib.json";
+  const CalibrateJob j = WriteJob(dir, DetectionKind::kDots);
   std::ostringstream log;
   const CalibrateJobResult r = RunCalibrateJob(j, log);
   EXPECT_THAT(log.str(), HasSubstr("dot centroids corrected by their predicted images"));
