@@ -144,6 +144,11 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
                 r.rms, r.max, Tolerance(r.name), verdict.c_str());
   }
   for (const auto& m : rep.missing) std::printf("missing: %s\n", m.c_str());
+  const pipeline::IdentityCheck id = pipeline::CheckIdentities(s, study);
+  std::printf(
+      "identity over every frame: %d marker points in %d frames of %d takes, %d more than 3 mm "
+      "from their truth (a wrong bead); largest error %.3f mm (%s)\n",
+      id.points, id.frames, id.takes, id.wrong, id.worst_mm, id.worst_where.c_str());
 
   for (const char* name : {"av", "ms"}) {
     std::printf("\n== %s model from the video ==\n", name);

@@ -216,4 +216,45 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
   return out;
 }
 
+IdentityCheck CheckIdentities(session::SessionStore& s, const SyntheticStudy& st, double wrong_mm) {
+  const ResultLayout layout = GetResultLayout(s);
+  IdentityCheck out;
+  const std::vector<session::Take> takes = s.Takes();
+  for (size_t i = 0; i < st.items.size(); ++i) {
+    const auto item = s.FindItem(st.items[i]);
+    if (!item) continue;
+    std::map<std::pair<int64_t, std::string>, Eigen::Vector3d> truth;
+    bool read = false;
+    for (const session::Take& t : takes) {
+      if (t.item_id != item->id) continue;
+      if (!read) {
+        for (const synth::TruthPointRow& p :
+             synth::ReadTruthPoints(st.take_dirs[i] / "truth_points.csv"))
+          truth[{p.frame, p.name}] = p.head_mm;
+        read = true;
+      }
+      ++out.takes;
+      for (const session::FrameResult& r : s.Results(t.id)) {
+        ++out.frames;
+        for (size_t p = 0; p < layout.points.size(); ++p) {
+          const std::string& name = layout.points[p];
+          if (name.rfind("skin", 0) != 0 && name.rfind("ref", 0) != 0) continue;
+          if (3 * p + 2 >= r.points.size()) continue;
+          const Eigen::Vector3d g(r.points[3 * p], r.points[3 * p + 1], r.points[3 * p + 2]);
+          const auto it = truth.find({r.frame_index, name});
+          if (!g.allFinite() || it == truth.end()) continue;
+          const double e = (g - it->second).norm();
+          ++out.points;
+          if (e > wrong_mm) ++out.wrong;
+          if (e > out.worst_mm) {
+            out.worst_mm = e;
+            out.worst_where = st.items[i] + " frame " + std::to_string(r.frame_index) + " " + name;
+          }
+        }
+      }
+    }
+  }
+  return out;
+}
+
 }  // namespace artiface::pipeline

@@ -58,4 +58,18 @@ model::Observations TruthAtRepresentativeFrames(session::SessionStore& store,
 
 TruthComparison CompareWithTruth(session::SessionStore& store, const SyntheticStudy& study);
 
+/// Identity over every stored frame of every take (not only the representative ones): each
+/// recovered marker point (skin, references) against the generator's truth at that frame,
+/// head frame. A point farther than `wrong_mm` from its truth is counted as a wrong identity:
+/// beads are at least about 8 mm apart, a measure error is a fraction of a millimetre.
+struct IdentityCheck {
+  int takes = 0, frames = 0;
+  int points = 0;           ///< recovered marker points compared
+  int wrong = 0;            ///< of them, farther than wrong_mm from the truth
+  double worst_mm = 0;      ///< the largest error
+  std::string worst_where;  ///< "item frame N point" of the largest error
+};
+IdentityCheck CheckIdentities(session::SessionStore& store, const SyntheticStudy& study,
+                              double wrong_mm = 3.0);
+
 }  // namespace artiface::pipeline

@@ -4,6 +4,7 @@
 // video, corrupt database, full disk. Exports on :memory:.
 #include "pipeline/process.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <fcntl.h>
@@ -440,6 +441,29 @@ TEST(PipelineDownstream, WithACompleteTrackingTheModelsAreThoseOfTheTrueTable) {
   for (const auto& r : cmp.rows) {
     EXPECT_EQ(r.missing, 0) << r.name;
     EXPECT_LT(r.rms, 1e-9) << r.name;
+  }
+  // The identity check reads every stored frame: with the truth stored, nothing is wrong.
+  const IdentityCheck id = CheckIdentities(s, st);
+  EXPECT_EQ(id.takes, 10);
+  EXPECT_EQ(id.frames, 80);
+  EXPECT_GT(id.points, 80 * 30);
+  EXPECT_EQ(id.wrong, 0);
+  EXPECT_LT(id.worst_mm, 1e-9) << id.worst_where;
+  {
+    // Two beads' identities swapped in one frame: both are counted, and where.
+    const std::int64_t take = s.Takes().front().id;
+    const ResultLayout layout = GetResultLayout(s);
+    const auto a = std::find(layout.points.begin(), layout.points.end(), "skin01");
+    const auto b = std::find(layout.points.begin(), layout.points.end(), "skin02");
+    ASSERT_TRUE(a != layout.points.end() && b != layout.points.end());
+    session::FrameResult r = *s.Result(take, 3);
+    const size_t ia = 3 * static_cast<size_t>(a - layout.points.begin());
+    const size_t ib = 3 * static_cast<size_t>(b - layout.points.begin());
+    for (size_t k = 0; k < 3; ++k) std::swap(r.points[ia + k], r.points[ib + k]);
+    s.PutResults(take, {r});
+    const IdentityCheck swapped = CheckIdentities(s, st);
+    EXPECT_EQ(swapped.wrong, 2);
+    EXPECT_NE(swapped.worst_where.find("frame 3 skin0"), std::string::npos) << swapped.worst_where;
   }
   for (const char* name : {"av", "ms"}) {
     const auto text = s.LatestModel(name);
