@@ -116,7 +116,8 @@ std::optional<Eigen::Vector2d> DotCentroidBias(const ViewCamera& camera,
   region.y = 0;
   region.width = size;
   region.height = size;
-  const double area_px = (kLight - kDark) > 0 ? cv::sum(cv::Mat(cover, false))[0] : 0;
+  double area_px = 0;
+  for (double a : cover) area_px += a;
   const auto centroid = DotCentroid(patch, *c - Eigen::Vector2d(x0, y0), half - 1,
                                     std::sqrt(area_px / std::numbers::pi), region);
   if (!centroid) return std::nullopt;

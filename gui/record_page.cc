@@ -271,6 +271,7 @@ void RecordPage::SetUpTracker() {
   }
   std::lock_guard<std::mutex> lock(tracker_mutex_);
   tracker_ = std::move(tracker);
+  has_tracker_ = tracker_ != nullptr;
   last_lips_.reset();
   overlay_box_->setEnabled(tracker_ != nullptr);
   overlay_box_->setToolTip(QString::fromStdString(overlay_state_));
@@ -387,7 +388,7 @@ void RecordPage::CaptureLoop() {
     ++captured_;
     // The overlay takes the newest frame when it is free (a copy: the frame goes on to the
     // recorder); the capture thread never waits for it.
-    if (overlay_on_ && f.image.type() == CV_8UC3) {
+    if (overlay_on_ && has_tracker_ && f.image.type() == CV_8UC3) {
       std::lock_guard<std::mutex> lock(overlay_mutex_);
       if (!overlay_pending_) {
         f.image.copyTo(overlay_image_);

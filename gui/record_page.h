@@ -114,7 +114,8 @@ class RecordPage : public QWidget {
 
   std::unique_ptr<capture::FrameSource> source_;
   std::thread thread_;
-  std::atomic<bool> running_{false}, stop_{false}, preview_pending_{false}, overlay_on_{true};
+  std::atomic<bool> running_{false}, stop_{false}, preview_pending_{false}, overlay_on_{true},
+      has_tracker_{false};
   std::atomic<std::int64_t> captured_{0}, camera_drops_{0};
   mutable std::mutex mutex_;  // guards latest_, recorder_, error_, live_points_
   capture::Frame latest_;
