@@ -77,7 +77,13 @@ TakeTrackingSummary TrackTake(
     throw InputError(in.name +
                      ": its labelling does not give a head frame (ref1, ref2 and ref3 must be "
                      "clicked in both views)");
-  tracking::Tracker tracker(cal.cameras, regions, layout, start.world_from_head);
+  // Each view's lamp is estimated on the first frame and every locked-on bead refined by its
+  // shading: on the 34-item session it halves the skin points' and JawAdv's errors and finds
+  // 17 % more marker points, with no bead taken for another (tests/pipeline/identity_test.cc,
+  // docs/tracking.md). The tracker's own default leaves it off (see TrackerOptions).
+  tracking::TrackerOptions topt;
+  topt.estimate_light = true;
+  tracking::Tracker tracker(cal.cameras, regions, layout, start.world_from_head, topt);
   tracker.SetInitialImages(clicks);
 
   // Where each output point comes from: the skin markers by name; lips are not tracked.
