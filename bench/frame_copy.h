@@ -24,4 +24,14 @@ inline double MemcpyFrameSeconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / kReps;
 }
 
+/// The counters of a per-frame benchmark that ran `frames` frames in `seconds`: frames/s, the
+/// frame memcpy measured now (ms), and the time per frame as a multiple of it.
+inline void ReportPerFrame(benchmark::State& state, double seconds, int64_t frames) {
+  const double per_frame = seconds / static_cast<double>(frames);
+  const double memcpy_s = MemcpyFrameSeconds();
+  state.counters["fps"] = 1.0 / per_frame;
+  state.counters["memcpy_ms"] = memcpy_s * 1e3;
+  state.counters["x_memcpy"] = per_frame / memcpy_s;
+}
+
 }  // namespace artiface::bench

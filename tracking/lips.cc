@@ -16,6 +16,12 @@
 namespace artiface::tracking {
 namespace {
 
+// The bounding box of connected component `l` (cv::connectedComponentsWithStats' stats).
+cv::Rect ComponentBox(const cv::Mat& stats, int l) {
+  return cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
+                  stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
+}
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // --- The chroma key --------------------------------------------------------------------
@@ -170,10 +176,7 @@ LipStatus CoarseScan(const cv::Mat& bgr, const Key& key, const LipOptions& o,
     return LipStatus::kMaskEmpty;
   }
   // With the other lip when the opening parts them: blobs of similar size above or below.
-  auto box_of = [&](int l) {
-    return cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
-                    stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
-  };
+  auto box_of = [&](int l) { return ComponentBox(stats, l); };
   const cv::Rect main_box = box_of(best);
   const int reach = std::max(main_box.height, main_box.width / 2);
   const cv::Rect near(main_box.x, main_box.y - reach, main_box.width, main_box.height + 2 * reach);
@@ -261,10 +264,7 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
     *why = "no lip region of at least " + std::to_string(o.min_area_px) + " px";
     return LipStatus::kMaskEmpty;
   }
-  auto box_of = [&](int l) {
-    return cv::Rect(stats.at<int>(l, cv::CC_STAT_LEFT), stats.at<int>(l, cv::CC_STAT_TOP),
-                    stats.at<int>(l, cv::CC_STAT_WIDTH), stats.at<int>(l, cv::CC_STAT_HEIGHT));
-  };
+  auto box_of = [&](int l) { return ComponentBox(stats, l); };
   const cv::Rect main_box = box_of(best);
   const int reach = std::max(main_box.height, main_box.width / 2);
   const cv::Rect near(main_box.x, main_box.y - reach, main_box.width, main_box.height + 2 * reach);

@@ -18,7 +18,7 @@
 namespace artiface::tracking {
 namespace {
 
-using bench::MemcpyFrameSeconds;
+using bench::ReportPerFrame;
 
 struct Fixture {
   synth::SceneRenderer scene{synth::DefaultRig(), synth::DefaultBeadLayout(),
@@ -45,14 +45,6 @@ const Fixture& GetFixture() {
   return fixture;
 }
 
-void Report(benchmark::State& state, double seconds, int64_t frames) {
-  const double per_frame = seconds / static_cast<double>(frames);
-  const double memcpy_s = MemcpyFrameSeconds();
-  state.counters["fps"] = 1.0 / per_frame;
-  state.counters["memcpy_ms"] = memcpy_s * 1e3;
-  state.counters["x_memcpy"] = per_frame / memcpy_s;
-}
-
 void BM_LipsLockedOn(benchmark::State& state) {
   cv::setNumThreads(1);
   const Fixture& fx = GetFixture();
@@ -70,7 +62,8 @@ void BM_LipsLockedOn(benchmark::State& state) {
     ++f;
     ++n;
   }
-  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_LipsLockedOn)->Unit(benchmark::kMillisecond);
 
@@ -87,7 +80,8 @@ void BM_LipsColdStart(benchmark::State& state) {
                                  .pro_top);
     ++n;
   }
-  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_LipsColdStart)->Unit(benchmark::kMillisecond);
 

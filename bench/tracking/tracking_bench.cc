@@ -21,7 +21,7 @@
 namespace artiface::tracking {
 namespace {
 
-using bench::MemcpyFrameSeconds;
+using bench::ReportPerFrame;
 
 struct Fixture {
   synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
@@ -62,14 +62,6 @@ const Fixture& GetFixture() {
   return fixture;
 }
 
-void Report(benchmark::State& state, double seconds, int64_t frames) {
-  const double per_frame = seconds / static_cast<double>(frames);
-  const double memcpy_s = MemcpyFrameSeconds();
-  state.counters["fps"] = 1.0 / per_frame;
-  state.counters["memcpy_ms"] = memcpy_s * 1e3;
-  state.counters["x_memcpy"] = per_frame / memcpy_s;
-}
-
 // state.range(0): 1 = the shaded-sphere fit where the chroma contrast is low (front view),
 // 0 = the chroma fit only, 2 = as 1 and every locked-on bead refined by its shading with each
 // view's lamp (TrackerOptions::estimate_light; the lamps are estimated on the first frame,
@@ -97,7 +89,8 @@ void BM_TrackLockedOn(benchmark::State& state) {
     ++f;
     ++n;
   }
-  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_TrackLockedOn)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
 
@@ -111,7 +104,8 @@ void BM_TrackColdStart(benchmark::State& state) {
     benchmark::DoNotOptimize(tracker.Track(0, fx.frames[0]));
     ++n;
   }
-  Report(state, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_TrackColdStart)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
