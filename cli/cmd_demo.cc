@@ -143,6 +143,9 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
     std::printf("%-8s %9d %8d %9.3f %9.3f %10.2f  %s\n", r.name.c_str(), r.compared, r.missing,
                 r.rms, r.max, Tolerance(r.name), verdict.c_str());
   }
+  for (const auto& r : cmp.lip_breakdown)
+    std::printf("  of which %-19s %6d values, RMS %.3f, max %.3f mm\n", r.name.c_str(), r.compared,
+                r.rms, r.max);
   for (const auto& m : rep.missing) std::printf("missing: %s\n", m.c_str());
   const pipeline::IdentityCheck id = pipeline::CheckIdentities(s, study);
   std::printf(

@@ -1,5 +1,6 @@
 #include "pipeline/synthetic_session.h"
 
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -168,6 +169,7 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
     double sum2 = 0, max = 0;
   };
   std::map<std::string, Acc> acc;
+  std::array<Acc, 2> lip_acc;  // seen; inner points of closed lips
   TruthComparison out;
   for (int i = 0; i < got.obs.num_observations(); ++i) {
     int ti = -1;
@@ -175,6 +177,10 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
       if (truth.ids[static_cast<size_t>(k)] == got.obs.ids[static_cast<size_t>(i)]) ti = k;
     if (ti < 0) continue;
     ++out.items;
+    bool closed = false;  // the lips, in truth
+    for (int m = 0; m < static_cast<int>(truth.measure_names.size()); ++m)
+      if (truth.measure_names[static_cast<size_t>(m)] == "LipHei")
+        closed = truth.measures(ti, m) <= 0;
     for (int p = 0; p < got.obs.num_points(); ++p) {
       const std::string& name = got.obs.point_names[static_cast<size_t>(p)];
       const std::string group = name.rfind("lip", 0) == 0    ? "lips"
@@ -189,6 +195,13 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
         continue;
       }
       const double e = (g - t).norm();
+      if (group == "lips") {
+        const bool inner = name >= "lip17";
+        Acc& b = lip_acc[inner && closed ? 1 : 0];
+        ++b.compared;
+        b.sum2 += e * e;
+        b.max = std::max(b.max, e);
+      }
       ++a.compared;
       a.sum2 += e * e;
       a.max = std::max(a.max, e);
@@ -212,6 +225,13 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
     const Acc& a = acc[name];
     out.rows.push_back(
         {name, a.compared, a.missing, a.compared ? std::sqrt(a.sum2 / a.compared) : NAN, a.max});
+  }
+  const char* lip_names[2] = {"lips seen", "lips inner, closed"};
+  for (int k = 0; k < 2; ++k) {
+    const Acc& a = lip_acc[static_cast<size_t>(k)];
+    if (a.compared == 0) continue;
+    out.lip_breakdown.push_back(
+        {lip_names[k], a.compared, 0, std::sqrt(a.sum2 / a.compared), a.max});
   }
   return out;
 }

@@ -46,6 +46,10 @@ struct TruthComparison {
     double max = 0;
   };
   std::vector<Row> rows;
+  /// The lips split (for reading, not judged): the points seen in the images, and the inner
+  /// points of items whose lips are closed at the frame (true LipHei 0), which no image
+  /// shows (the tracker places them by a default depth).
+  std::vector<Row> lip_breakdown;
   int items = 0;
 };
 /// The generator's true table at the representative frames the pipeline chose (head frame,

@@ -89,7 +89,7 @@ struct Articulation {
 
 /// Computes the geometry for `params` with `layout`. `outline_samples` per half-contour.
 Articulation Articulate(const ArticulationParams& params, const BeadLayout& layout,
-                        int outline_samples = 24);
+                        int outline_samples = 96);
 
 /// The measures of docs/geometry.md from head-frame points (incisor and lip01..lip30).
 Measures ComputeMeasures(const Eigen::Vector3d& incisor,

@@ -119,9 +119,10 @@ double EvalPoly(const Eigen::VectorXd& c, double x, double x0) {
 
 struct ViewWork {
   cv::Rect region, roi;
-  cv::Mat f;     // CV_32F, the level along the key's chroma direction, over the roi
-  cv::Mat lips;  // CV_8U, 255 on the lip region (lips and opening), over the roi
-  cv::Mat dark;  // CV_8U, 255 on opening pixels of the lip region
+  cv::Mat f;        // CV_32F, the level along the key's chroma direction, over the roi
+  cv::Mat lips;     // CV_8U, 255 on the lip region (lips and opening), over the roi
+  cv::Mat dark;     // CV_8U, 255 on opening pixels of the lip region
+  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour)
   std::vector<cv::Point> pixel_contour;  // roi coordinates
   std::vector<Eigen::Vector2d> outer;    // sub-pixel, image coordinates
   double lip_level = 0, mouth_level = 0;
@@ -369,6 +370,34 @@ void RefineContour(ViewWork& w) {
   w.outer.clear();
   w.outer.reserve(c.size());
   const double min_contrast = 0.25 * (w.lip_level - w.mouth_level);
+  // The lips' own level near each point: the level of the lips' core pixels (well inside,
+  // unblurred), averaged with a Gaussian weight of 4 px (normalised convolution). The paint's
+  // shading varies across the lips (a lamp at one side), and a global level would put the
+  // halfway crossing inside the lips where they are darker. Near a thin corner the nearest
+  // core pixels, further in, give the level.
+  {
+    cv::Mat core(w.f.size(), CV_32F, cv::Scalar(0));
+    const float strong = static_cast<float>(0.75 * w.lip_level);
+    cv::Mat eroded;
+    cv::erode(w.lips & ~w.dark, eroded, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+    for (int j = 0; j < w.f.rows; ++j) {
+      const float* fr = w.f.ptr<float>(j);
+      const uchar* er = eroded.ptr<uchar>(j);
+      float* cr = core.ptr<float>(j);
+      for (int i = 0; i < w.f.cols; ++i) cr[i] = er[i] && fr[i] > strong ? 1.0f : 0.0f;
+    }
+    cv::Mat num = w.f.mul(core), den;
+    cv::GaussianBlur(num, num, cv::Size(0, 0), 4.0);
+    cv::GaussianBlur(core, den, cv::Size(0, 0), 4.0);
+    w.lip_map.create(w.f.size(), CV_32F);
+    for (int j = 0; j < w.f.rows; ++j) {
+      const float* nr = num.ptr<float>(j);
+      const float* dr = den.ptr<float>(j);
+      float* lr = w.lip_map.ptr<float>(j);
+      for (int i = 0; i < w.f.cols; ++i)
+        lr[i] = dr[i] > 1e-3f ? nr[i] / dr[i] : static_cast<float>(w.lip_level);
+    }
+  }
   constexpr int kSamples = 29;  // t = -3.5 .. 3.5 step 0.25
   for (int i = 0; i < n; ++i) {
     const cv::Point& a = c[static_cast<size_t>((i + n - 3) % n)];
@@ -395,7 +424,7 @@ void RefineContour(ViewWork& w) {
     const int ix = std::clamp(static_cast<int>(std::lround(in_probe.x())), 0, w.dark.cols - 1),
               iy = std::clamp(static_cast<int>(std::lround(in_probe.y())), 0, w.dark.rows - 1);
     const double inside =
-        w.dark.at<uchar>(iy, ix) ? (prof[0] + prof[1] + prof[2]) / 3 : w.lip_level;
+        w.dark.at<uchar>(iy, ix) ? (prof[0] + prof[1] + prof[2]) / 3 : w.lip_map.at<float>(iy, ix);
     const double outside = (prof[kSamples - 1] + prof[kSamples - 2] + prof[kSamples - 3]) / 3;
     if (inside - outside < min_contrast) continue;
     const double level = 0.5 * (inside + outside);
@@ -464,6 +493,98 @@ std::vector<int> Arc(int i, int j, int n) {
     if (k == j) break;
   }
   return out;
+}
+
+// The corner of a contour (points (x, z) on a plane, a closed loop; NaN where unknown) whose
+// most posterior point is `tip`: lines z = a + b x fitted to each branch from 1.5 to 5 mm
+// from that point, intersected. Nothing if a branch has too few points, if the branches do
+// not make a corner of at least 15 degrees, or if the corner lies more than 2 mm behind the tip.
+std::optional<Eigen::Vector2d> CornerOfBranches(const std::vector<Eigen::Vector2d>& xz, int tip) {
+  const int n = static_cast<int>(xz.size());
+  const Eigen::Vector2d t = xz[static_cast<size_t>(tip)];
+  std::array<Eigen::VectorXd, 2> lines;
+  for (int side = 0; side < 2; ++side) {
+    std::vector<double> xs, zs;
+    for (int s = 1; s < n / 2; ++s) {
+      const Eigen::Vector2d& q = xz[static_cast<size_t>(((tip + (side ? s : -s)) % n + n) % n)];
+      if (!q.allFinite()) continue;
+      const double d = (q - t).norm();
+      if (d > 7.0) break;
+      if (d < 1.5 || d > 6.0) continue;
+      xs.push_back(q.x());
+      zs.push_back(q.y());
+    }
+    const auto c = FitPoly(xs, zs, 1, t.x());
+    if (!c || xs.size() < 4) return std::nullopt;
+    lines[static_cast<size_t>(side)] = *c;
+  }
+  const double b0 = lines[0](1), b1 = lines[1](1);
+  const double angle = std::abs(std::atan(b0) - std::atan(b1));
+  if (angle < 15.0 * M_PI / 180 || std::abs(b0 - b1) < 1e-6) return std::nullopt;
+  const double dx = (lines[1](0) - lines[0](0)) / (b0 - b1);  // from t.x()
+  if (!(dx <= 0.2 && dx > -2.0)) return std::nullopt;
+  return Eigen::Vector2d(t.x() + dx, lines[0](0) + b0 * dx);
+}
+
+// The opening's front edge in the profile view: along each row of the opening, the crossing
+// from the opening's level up to the lips' (halfway), toward the head's +x, mapped onto the
+// midline plane y = 0; a line x = c0 + c1 z fitted to the crossings with z in (z_lo, z_hi),
+// away from both ends by a margin (the ends are tips of the opening, where the level does not
+// reach the opening's). With too few rows for a slope, a constant. Nothing if no row crosses.
+std::optional<Eigen::VectorXd> OpeningFrontEdge(const ViewWork& w, const calib::ViewCamera& cam,
+                                                const calib::Rigid3& head_from_world,
+                                                const calib::Rigid3& world_from_head, double z_lo,
+                                                double z_hi) {
+  if (!(z_hi > z_lo) || w.dark_px < 3) return std::nullopt;
+  const auto pa = cam.Project(world_from_head * Eigen::Vector3d(10, 0, 0));
+  const auto p0 = cam.Project(world_from_head * Eigen::Vector3d(0, 0, 0));
+  const int dir = !pa || !p0 || pa->x() >= p0->x() ? 1 : -1;  // the head's +x along a row
+  const double level = 0.5 * (w.lip_level + w.mouth_level);
+  const double margin = std::min(1.0, 0.2 * (z_hi - z_lo));
+  std::vector<double> zs, xs;
+  for (int j = 0; j < w.dark.rows; ++j) {
+    const uchar* d = w.dark.ptr<uchar>(j);
+    const float* f = w.f.ptr<float>(j);
+    int last = -1;  // the row's most anterior opening pixel
+    for (int step = 0; step < w.dark.cols; ++step) {
+      const int i = dir > 0 ? w.dark.cols - 1 - step : step;
+      if (d[i]) {
+        last = i;
+        break;
+      }
+    }
+    if (last < 0) continue;
+    // From two pixels inside the opening, forward to the first upward crossing of the level;
+    // the lips must then reach their level within four pixels.
+    double crossing = kNaN;
+    for (int k = -2; k < 5 && std::isnan(crossing); ++k) {
+      const int a = last + dir * k, b = a + dir;
+      if (a < 0 || b < 0 || a >= w.f.cols || b >= w.f.cols) break;
+      if (f[a] < level && f[b] >= level) crossing = a + dir * (level - f[a]) / (f[b] - f[a]);
+    }
+    if (std::isnan(crossing)) continue;
+    double beyond = -1e30;
+    for (int k = 1; k <= 4; ++k) {
+      const int c = static_cast<int>(std::lround(crossing)) + dir * k;
+      if (c >= 0 && c < w.f.cols) beyond = std::max(beyond, static_cast<double>(f[c]));
+    }
+    if (beyond < w.lip_level - 0.25 * (w.lip_level - w.mouth_level)) continue;
+    const auto q = OnPlane(
+        RayOf(cam, head_from_world, Eigen::Vector2d(crossing + w.roi.x, j + w.roi.y)), 1, 0.0);
+    if (!q || q->z() <= z_lo + margin || q->z() >= z_hi - margin) continue;
+    zs.push_back(q->z());
+    xs.push_back(q->x());
+  }
+  if (zs.empty()) return std::nullopt;
+  const double z_span =
+      *std::max_element(zs.begin(), zs.end()) - *std::min_element(zs.begin(), zs.end());
+  if (zs.size() >= 4 && z_span >= 1.0) return FitPoly(zs, xs, 1, 0.0);
+  std::vector<double> sorted = xs;
+  std::nth_element(sorted.begin(), sorted.begin() + static_cast<long>(sorted.size() / 2),
+                   sorted.end());
+  Eigen::VectorXd c(1);
+  c(0) = sorted[sorted.size() / 2];
+  return c;
 }
 
 }  // namespace
@@ -711,14 +832,22 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     c09 = tip(i09, 1);
     half_w = 0.5 * (c09.x() - c01.x());
     if (!(half_w > 3)) return fail("front view: the lips are narrower than 6 mm");
-    // Profile: the commissure is the most posterior point on the plane y = half width.
-    double xmin = 1e30;
+    // Profile: the commissure is the lips' posterior tip on the plane y = half width: the
+    // intersection of lines fitted to the two branches next to it, or, where they do not
+    // make a clear corner, the most posterior contour point. (The contour itself falls short
+    // of a corner's tip: the blurred wedge reaches the halfway level only inside it, by
+    // about 0.67 sigma / tan(half angle), some 0.8 mm here.)
+    std::vector<Eigen::Vector2d> cxz(static_cast<size_t>(pn), Eigen::Vector2d(kNaN, kNaN));
+    int imin = -1;
     for (int i = 0; i < pn; ++i) {
       const auto p = OnPlane(prays[static_cast<size_t>(i)], 1, c09.x());
-      if (p && p->x() < xmin) xmin = p->x();
+      if (!p) continue;
+      cxz[static_cast<size_t>(i)] = Eigen::Vector2d(p->x(), p->z());
+      if (imin < 0 || p->x() < cxz[static_cast<size_t>(imin)].x()) imin = i;
     }
-    if (xmin > 1e29) return fail("profile view: no commissure");
-    x_corner = xmin;
+    if (imin < 0) return fail("profile view: no commissure");
+    x_corner = cxz[static_cast<size_t>(imin)].x();
+    if (const auto corner = CornerOfBranches(cxz, imin)) x_corner = corner->x();
   }
 
   // 2c. Front branches: the arcs between the commissures; the upper one is higher.
@@ -1002,26 +1131,49 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     *lo = Eigen::Vector3d(x_l, y, std::min(*zl, *zt));
     return true;
   };
-  for (int k = 0; k < 7; ++k) {
-    const double s = kInner[k];
-    const double y = s * half_w;
-    const double xu = k == 3 ? x_in_u : inner_depth(d_upper, x05, x_in_u, s);
-    const double xl = k == 3 ? x_in_l : inner_depth(d_lower, x13, x_in_l, -s);
-    Eigen::Vector3d up, lo;
-    const double zg = 0.5 * (z_at(uy, uz, y) + z_at(ly, lz, y));
-    const bool ok = inner_pair(xu, xl, y, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
-    if (ok) {
-      ++open_points;
-      if (k == 3) mid_open = true;
-    } else {
-      // Closed here: both inner contours on the line between the commissures.
-      const double t = (y - c01.x()) / (c09.x() - c01.x());
-      const double z = c01.y() + t * (c09.y() - c01.y());
-      up = Eigen::Vector3d(xu, y, z);
-      lo = Eigen::Vector3d(xl, y, z);
+  // Places the 14 inner points for the midline depths x_u (lip20) and x_l (lip27); the
+  // midline pair's heights are returned in z_mid (NaN where closed there).
+  auto place_inner = [&](double x_mid_u, double x_mid_l, Eigen::Vector2d* z_mid) {
+    open_points = 0;
+    mid_open = false;
+    *z_mid = Eigen::Vector2d(kNaN, kNaN);
+    for (int k = 0; k < 7; ++k) {
+      const double s = kInner[k];
+      const double y = s * half_w;
+      const double xu = k == 3 ? x_mid_u : inner_depth(d_upper, x05, x_mid_u, s);
+      const double xl = k == 3 ? x_mid_l : inner_depth(d_lower, x13, x_mid_l, -s);
+      Eigen::Vector3d up, lo;
+      const double zg = 0.5 * (z_at(uy, uz, y) + z_at(ly, lz, y));
+      const bool ok = inner_pair(xu, xl, y, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
+      if (ok) {
+        ++open_points;
+        if (k == 3) {
+          mid_open = true;
+          *z_mid = Eigen::Vector2d(up.z(), lo.z());
+        }
+      } else {
+        // Closed here: both inner contours on the line between the commissures.
+        const double t = (y - c01.x()) / (c09.x() - c01.x());
+        const double z = c01.y() + t * (c09.y() - c01.y());
+        up = Eigen::Vector3d(xu, y, z);
+        lo = Eigen::Vector3d(xl, y, z);
+      }
+      P[static_cast<size_t>(16 + k)] = up;
+      P[static_cast<size_t>(29 - k)] = lo;  // lip24..30 run left to right
     }
-    P[static_cast<size_t>(16 + k)] = up;
-    P[static_cast<size_t>(29 - k)] = lo;  // lip24..30 run left to right
+  };
+  Eigen::Vector2d z_mid;
+  place_inner(x_in_u, x_in_l, &z_mid);
+  // Open at the midline: the opening's front edge in the profile (the upper and lower inner
+  // contours' midline points are its ends), as a line x = a + b z on the plane y = 0 from the
+  // rows between the front view's midline heights, evaluated at those heights.
+  if (mid_open && z_mid.allFinite()) {
+    if (const auto edge = OpeningFrontEdge(pw, prof_cam, head_from_world, world_from_head,
+                                           z_mid.y(), z_mid.x())) {
+      const double xu = std::min(EvalPoly(*edge, z_mid.x(), 0.0), x05);
+      const double xl = std::min(EvalPoly(*edge, z_mid.y(), 0.0), x13);
+      if (xu > x05 - 8.0 && xl > x13 - 8.0) place_inner(xu, xl, &z_mid);
+    }
   }
   result.open = mid_open;
   result.inner_observed = open_points == 7;

@@ -161,6 +161,10 @@ TEST(Lips, MeasuresMatchTheTruthOnRenderedFrames) {
   EXPECT_LE(e.pro_top, 0.1);
   EXPECT_LE(e.lip_hei, 0.1);
   EXPECT_LE(e.lip_top, 0.1);
+  // The commissures (LipWid) within 0.15 mm; the 30 points within 0.6 mm, a bound set by the
+  // inner points of lips too closed for the opening to show (placed by a default depth).
+  EXPECT_LE(e.lip_wid, 0.15);
+  EXPECT_LE(e.points, 0.6);
 }
 
 }  // namespace
@@ -182,6 +186,10 @@ TEST(Lips, LightingDriftAndDarkerSkinKeepTheBound) {
   EXPECT_LE(e.pro_top, 0.1);
   EXPECT_LE(e.lip_hei, 0.1);
   EXPECT_LE(e.lip_top, 0.1);
+  // The commissures (LipWid) within 0.15 mm; the 30 points within 0.6 mm, a bound set by the
+  // inner points of lips too closed for the opening to show (placed by a default depth).
+  EXPECT_LE(e.lip_wid, 0.15);
+  EXPECT_LE(e.points, 0.6);
 }
 
 TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
@@ -223,11 +231,12 @@ TEST(Lips, AWrongChromaKeyIsDiagnosedNotMeasured) {
   }
   EXPECT_EQ(MeasureLips(no_lips, cameras, regions, truth.world_from_head, right).status,
             LipStatus::kMaskEmpty);
-  // A view region cut through the lips: the contour is not closed.
+  // A view region cut through the lips (through the upper lip, above the opening): the
+  // contour is not closed.
   const LipResult whole = MeasureLips(bgr, cameras, regions, truth.world_from_head, right);
   std::array<cv::Rect, 2> cut = regions;
   const cv::Rect lips_front = whole.views[0].lips_box;
-  cut[0].height = lips_front.y + lips_front.height / 2 - cut[0].y;
+  cut[0].height = lips_front.y + lips_front.height / 4 - cut[0].y;
   const LipResult cut_result = MeasureLips(bgr, cameras, cut, truth.world_from_head, right);
   EXPECT_EQ(cut_result.status, LipStatus::kContourNotClosed) << cut_result.message;
   // A grey key has no chroma: bad input.
