@@ -1,5 +1,9 @@
 #include "pipeline/assemble.h"
 
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
 #include <limits>
 #include <map>
 
@@ -9,6 +13,21 @@
 #include "util/error.h"
 
 namespace artiface::pipeline {
+namespace {
+
+// The quality record's "lips_inner_depth" ("measured", "default"), or "" if none.
+std::string InnerLipDepthOf(const std::string& quality_json) {
+  if (quality_json.find("lips_inner_depth") == std::string::npos) return "";
+  try {
+    const auto j = nlohmann::json::parse(quality_json);
+    const auto it = j.find("lips_inner_depth");
+    return it != j.end() && it->is_string() ? it->get<std::string>() : "";
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
+}  // namespace
 
 void PutResultLayout(session::SessionStore& store, const ResultLayout& layout) {
   nlohmann::json j;
@@ -83,6 +102,7 @@ AssembledTable AssembleTable(session::SessionStore& store) {
   obs.measure_names = layout.measures;
   obs.text_columns.push_back({"label", {}});
   std::vector<std::vector<double>> rows_p, rows_m;
+  std::vector<bool> depth_seen;
   for (const session::CorpusItem& item : store.Corpus()) {
     const auto rep = store.GetRepresentative(item.id);
     if (!rep) {
@@ -104,9 +124,103 @@ AssembledTable AssembleTable(session::SessionStore& store) {
     obs.text_columns[0].second.push_back(item.code);
     rows_p.push_back(r->points);
     rows_m.push_back(r->measures);
+    depth_seen.push_back(InnerLipDepthOf(r->quality_json) != "default");
   }
+  if (auto note = FillUnseenInnerLipDepth(store, layout, rows_p, depth_seen))
+    out.notes.push_back(*note);
   FillObservationRows(layout, rows_p, rows_m, obs);
   return out;
+}
+
+std::optional<std::string> FillUnseenInnerLipDepth(session::SessionStore& store,
+                                                   const ResultLayout& layout,
+                                                   std::vector<std::vector<double>>& rows,
+                                                   const std::vector<bool>& depth_seen) {
+  ARTIFACE_CHECK(rows.size() == depth_seen.size());
+  auto index_of = [&](const std::string& name) -> int {
+    for (size_t i = 0; i < layout.points.size(); ++i)
+      if (layout.points[i] == name) return static_cast<int>(i);
+    return -1;
+  };
+  std::array<int, 30> lip{};
+  for (int k = 0; k < 30; ++k) {
+    char name[8];
+    std::snprintf(name, sizeof name, "lip%02d", k + 1);
+    lip[static_cast<size_t>(k)] = index_of(name);
+    if (lip[static_cast<size_t>(k)] < 0) return std::nullopt;  // no lips in this layout
+  }
+  auto x_of = [&](const std::vector<double>& pts, int k) {
+    return pts[3 * static_cast<size_t>(lip[static_cast<size_t>(k - 1)])];
+  };
+  if (std::none_of(depth_seen.begin(), depth_seen.end(), [](bool b) { return !b; }))
+    return std::nullopt;
+  // The speaker's frames with the inner depth measured: (x05, x05 - x20), (x13, x13 - x27).
+  std::array<std::vector<double>, 2> outer, offset;
+  for (const session::Take& t : store.Takes()) {
+    for (const session::FrameResult& r : store.Results(t.id)) {
+      if ((r.flags & kFlagUnusable) || InnerLipDepthOf(r.quality_json) != "measured") continue;
+      if (r.points.size() != 3 * layout.points.size()) continue;
+      const double x05 = x_of(r.points, 5), x20 = x_of(r.points, 20), x13 = x_of(r.points, 13),
+                   x27 = x_of(r.points, 27);
+      if (!std::isfinite(x05 + x20 + x13 + x27)) continue;
+      outer[0].push_back(x05);
+      offset[0].push_back(x05 - x20);
+      outer[1].push_back(x13);
+      offset[1].push_back(x13 - x27);
+    }
+  }
+  const size_t n = outer[0].size();
+  if (n < 3) return std::nullopt;
+  // Per lip: offset = a + b (x - mean).
+  std::array<double, 2> a{}, b{}, mean{};
+  for (size_t u = 0; u < 2; ++u) {
+    double mx = 0, my = 0;
+    for (size_t i = 0; i < n; ++i) {
+      mx += outer[u][i];
+      my += offset[u][i];
+    }
+    mx /= static_cast<double>(n);
+    my /= static_cast<double>(n);
+    double sxx = 0, sxy = 0;
+    for (size_t i = 0; i < n; ++i) {
+      sxx += (outer[u][i] - mx) * (outer[u][i] - mx);
+      sxy += (outer[u][i] - mx) * (offset[u][i] - my);
+    }
+    const double spread = std::sqrt(sxx / static_cast<double>(n));
+    mean[u] = mx;
+    a[u] = my;
+    b[u] = n >= 6 && spread >= 0.5 ? sxy / sxx : 0.0;
+  }
+  int filled = 0;
+  for (size_t row = 0; row < rows.size(); ++row) {
+    if (depth_seen[row]) continue;
+    std::vector<double>& pts = rows[row];
+    if (pts.size() != 3 * layout.points.size()) continue;
+    const double xc = 0.5 * (x_of(pts, 1) + x_of(pts, 9));  // the commissures
+    // Upper: lip17..23 (midline lip20) behind lip05; lower: lip24..30 (lip27) behind lip13.
+    const int mid[2] = {20, 27}, out_mid[2] = {5, 13}, first[2] = {17, 24};
+    bool changed = false;
+    for (size_t u = 0; u < 2; ++u) {
+      const double x_out = x_of(pts, out_mid[u]), x_old = x_of(pts, mid[u]);
+      const double x_new = x_out - (a[u] + b[u] * (x_out - mean[u]));
+      if (!std::isfinite(x_new) || !std::isfinite(xc) || std::abs(x_old - xc) < 1e-6) continue;
+      const double scale = (x_new - xc) / (x_old - xc);
+      for (int k = first[u]; k < first[u] + 7; ++k) {
+        double& x = pts[3 * static_cast<size_t>(lip[static_cast<size_t>(k - 1)])];
+        x = xc + (x - xc) * scale;
+      }
+      changed = true;
+    }
+    filled += changed;
+  }
+  if (filled == 0) return std::nullopt;
+  char text[320];
+  std::snprintf(text, sizeof text,
+                "inner lip depth of %d item(s) whose opening is not seen, from the speaker's %zu "
+                "frames where it is: x(lip05) - x(lip20) = %.2f %+.3f (x(lip05) - %.2f) mm, "
+                "x(lip13) - x(lip27) = %.2f %+.3f (x(lip13) - %.2f) mm",
+                filled, n, a[0], b[0], mean[0], a[1], b[1], mean[1]);
+  return std::string(text);
 }
 
 void FillObservationRows(const ResultLayout& layout,

@@ -2,6 +2,7 @@
 // built from: propose each item's representative frame, then gather those frames.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,7 +37,22 @@ std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& stor
 struct AssembledTable {
   model::Observations obs;           ///< one row per item: its representative frame
   std::vector<std::string> skipped;  ///< "code: reason" for items left out
+  std::vector<std::string> notes;    ///< what was filled in, and from what
 };
+
+/// The depth (x) of the inner lip points where no image shows it, from the speaker's own
+/// frames that do. Over every frame of the session whose quality record says
+/// "lips_inner_depth": "measured" (the opening's front edge seen in the profile), the inner
+/// midline points' depth behind the outer ones, x(lip05) - x(lip20) and x(lip13) - x(lip27),
+/// is fitted as a line of x(lip05) (resp. x(lip13)): at least 6 frames and 0.5 mm of spread,
+/// else their mean (at least 3 frames), else nothing is changed. In each row of `rows` whose
+/// `depth_seen` is false, lip20 (lip27) is moved to that depth, and the other upper (lower)
+/// inner points' depth is scaled about the commissures' the same way (the tracker's rule,
+/// docs/tracking.md). Returns a note saying what was done, or nothing.
+std::optional<std::string> FillUnseenInnerLipDepth(session::SessionStore& store,
+                                                   const ResultLayout& layout,
+                                                   std::vector<std::vector<double>>& rows,
+                                                   const std::vector<bool>& depth_seen);
 
 /// Gathers the representative frame of each item (id and label: the item's code).
 AssembledTable AssembleTable(session::SessionStore& store);

@@ -408,7 +408,9 @@ void BuildModels(SessionStore& s, const JobContext& job, ProcessReport& rep) {
   nlohmann::json info;
   info["items"] = t.obs.num_observations();
   info["skipped"] = t.skipped;
+  info["notes"] = t.notes;
   info["missing"] = rep.missing;
+  for (const std::string& n : t.notes) rep.done.push_back("table: " + n);
   struct Built {
     std::string recipe, model, report;
   };

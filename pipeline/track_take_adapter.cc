@@ -146,6 +146,7 @@ TakeTrackingSummary TrackTake(
     // The lips (tracking/lips.h) on frames with a head frame: the 30 points, ProTop and
     // LipHei; LipTop only when the inner contour is seen (closed lips show none).
     std::string lips_state = "no head frame";
+    std::string lips_inner_depth = "none";  // measured, default, none (no lips)
     bool lips_ok = false;
     if (g.head_valid) {
       tracking::LipResult lr =
@@ -161,6 +162,7 @@ TakeTrackingSummary TrackTake(
                 lr.points_head[static_cast<size_t>(i)][k];
           }
         }
+        lips_inner_depth = lr.inner_depth_measured ? "measured" : "default";
         r.measures[2] = lr.pro_top;
         r.measures[3] = lr.lip_hei;
         if (lr.inner_observed) {
@@ -194,6 +196,7 @@ TakeTrackingSummary TrackTake(
                          {"jaw_valid", q.jaw_valid},
                          {"cold", q.cold},
                          {"lips", lips_state},
+                         {"lips_inner_depth", lips_inner_depth},
                          {"missing_points", missing}};
     if (g.head_valid) {
       const calib::Rigid3& h = g.world_from_head;

@@ -1172,7 +1172,10 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
                                            z_mid.y(), z_mid.x())) {
       const double xu = std::min(EvalPoly(*edge, z_mid.x(), 0.0), x05);
       const double xl = std::min(EvalPoly(*edge, z_mid.y(), 0.0), x13);
-      if (xu > x05 - 8.0 && xl > x13 - 8.0) place_inner(xu, xl, &z_mid);
+      if (xu > x05 - 8.0 && xl > x13 - 8.0) {
+        place_inner(xu, xl, &z_mid);
+        result.inner_depth_measured = mid_open;
+      }
     }
   }
   result.open = mid_open;

@@ -71,6 +71,9 @@ struct LipResult {
   std::array<Eigen::Vector3d, 30> points_head{};
   bool open = false;
   bool inner_observed = false;
+  /// The inner midline points' depth was measured (the opening's front edge in the profile);
+  /// false: a default depth behind the outer contour (docs/tracking.md, "Lips").
+  bool inner_depth_measured = false;
   double pro_top = 0, lip_hei = 0, lip_top = 0, lip_wid = 0;  // docs/geometry.md, mm
   std::array<LipViewResult, 2> views;                         // front, profile
 };
