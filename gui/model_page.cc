@@ -153,7 +153,7 @@ void ModelPage::SetRecipe(const QString& recipe) {
   }
 }
 
-bool ModelPage::building() const { return watcher_.isRunning(); }
+bool ModelPage::building() const { return building_; }
 QString ModelPage::cross_status() const { return cross_label_->text(); }
 
 QString ModelPage::status() const { return status_->text(); }
@@ -166,6 +166,7 @@ void ModelPage::Build() {
   build_->setEnabled(false);
   cancel_->setEnabled(true);
   cancelled_ = false;
+  building_ = true;
   progress_->setRange(0, 0);  // busy
   status_->setText(tr("Building..."));
   // The work runs on a pool thread; nothing it throws reaches the event loop.
@@ -205,6 +206,7 @@ void ModelPage::Cancel() {
 
 void ModelPage::OnBuilt() {
   BuildResult r = watcher_.result();
+  building_ = false;
   build_->setEnabled(true);
   cancel_->setEnabled(false);
   progress_->setRange(0, 1);

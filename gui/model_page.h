@@ -37,6 +37,7 @@ class ModelPage : public QWidget {
   void SetRecipe(const QString& recipe);
   /// Starts building in the background; ModelBuilt or BuildFailed follows.
   void Build();
+  /// From Build() until its result has been handled (ModelBuilt or BuildFailed emitted).
   bool building() const;
   /// Abandons the build under way: its result is discarded when it arrives (the model core
   /// has no cancellation point; a build takes about a second), BuildFailed("cancelled").
@@ -82,6 +83,7 @@ class ModelPage : public QWidget {
   QPushButton* build_;
   QPushButton* cancel_;
   bool cancelled_ = false;
+  bool building_ = false;  // from Build() until its result is handled (OnBuilt)
   QProgressBar* progress_;
   QLabel* status_;
   QTableWidget* table_;

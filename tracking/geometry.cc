@@ -1,6 +1,11 @@
 #include "tracking/geometry.h"
 
+#include <cmath>
+#include <limits>
+#include <utility>
+
 #include <Eigen/Dense>
+#include <Eigen/Geometry>
 #include <Eigen/SVD>
 
 #include "calib/triangulate.h"
@@ -8,7 +13,8 @@
 
 namespace artiface::tracking {
 
-RigidFit FitRigid(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to) {
+RigidFit FitRigid(const std::vector<Eigen::Vector3d>& from,
+                  const std::vector<Eigen::Vector3d>& to) {
   ARTIFACE_CHECK(from.size() == to.size());
   RigidFit fit;
   const size_t n = from.size();
@@ -40,6 +46,109 @@ RigidFit FitRigid(const std::vector<Eigen::Vector3d>& from, const std::vector<Ei
   fit.valid = true;
   return fit;
 }
+
+namespace {
+
+// The jaw pose when only two splint markers are triangulated: they fix it but for a rotation
+// about the line through them, which the images of the others, seen in one view only, fix in
+// turn (each gives two equations). The rotation angle minimising their reprojection error:
+// a 0.5 deg grid over the turn, then three rounds of finer grids. Nothing if the two
+// markers' distance differs from the layout's by more than max_length_error_mm (one of them
+// is another bead), if no other splint image is there, or if the images' RMS reprojection
+// error exceeds options.max_residual_px, or if the pose is turned more than
+// options.max_jaw_rotation_deg from the rest. Returns head_from_splint and the length
+// mismatch (mm) as the fit's residual.
+std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
+    const std::array<calib::ViewCamera, 2>& cameras, const TrackingLayout& layout,
+    const std::vector<MarkerImages>& images, const FrameGeometry& g,
+    const GeometryOptions& options) {
+  constexpr double kMaxLengthErrorMm = 0.5;
+  std::vector<int> both;
+  std::vector<std::pair<int, int>> single;  // (marker, view)
+  for (int i : layout.IndicesOf(MarkerKind::kSplint)) {
+    const size_t k = static_cast<size_t>(i);
+    if (g.markers[k].valid) {
+      both.push_back(i);
+    } else {
+      for (int v = 0; v < 2; ++v)
+        if (images[k].image_px[static_cast<size_t>(v)]) single.emplace_back(i, v);
+    }
+  }
+  if (both.size() != 2 || single.empty()) return std::nullopt;
+  const Eigen::Vector3d a = layout.markers[static_cast<size_t>(both[0])].rest_mm,
+                        b = layout.markers[static_cast<size_t>(both[1])].rest_mm;
+  const Eigen::Vector3d A = g.markers[static_cast<size_t>(both[0])].head_mm,
+                        B = g.markers[static_cast<size_t>(both[1])].head_mm;
+  const double length_error = std::abs((B - A).norm() - (b - a).norm());
+  if (length_error > kMaxLengthErrorMm || (b - a).norm() < 1e-6) return std::nullopt;
+  const Eigen::Vector3d axis = (B - A).normalized();
+  const Eigen::Matrix3d r0 = Eigen::Quaterniond::FromTwoVectors(b - a, B - A).toRotationMatrix();
+  const Eigen::Vector3d c_s = 0.5 * (a + b), c_h = 0.5 * (A + B);
+  auto pose = [&](double theta) {
+    calib::Rigid3 t;
+    t.rotation = Eigen::AngleAxisd(theta, axis).toRotationMatrix() * r0;
+    t.translation = c_h - t.rotation * c_s;
+    return t;
+  };
+  auto cost = [&](double theta) {
+    const calib::Rigid3 h_s = pose(theta);
+    double ss = 0;
+    for (const auto& [i, v] : single) {
+      const Eigen::Vector3d w =
+          g.world_from_head * (h_s * layout.markers[static_cast<size_t>(i)].rest_mm);
+      const auto px = cameras[static_cast<size_t>(v)].Project(w);
+      if (!px) return std::numeric_limits<double>::infinity();
+      ss += (*px - *images[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)]).squaredNorm();
+    }
+    return ss;
+  };
+  double best = 0, best_cost = std::numeric_limits<double>::infinity();
+  double step = M_PI / 360;
+  std::vector<double> grid(720);
+  for (int k = 0; k < 720; ++k) {
+    grid[static_cast<size_t>(k)] = cost(k * step);
+    if (grid[static_cast<size_t>(k)] < best_cost) {
+      best_cost = grid[static_cast<size_t>(k)];
+      best = k * step;
+    }
+  }
+  // Seen nearly edge-on, the circle the third marker may be on projects to a thin ellipse
+  // whose two sides pass near its image: a second minimum as good, more than 20 deg away,
+  // leaves the pose ambiguous.
+  const double quarter_px2 = 0.25 * static_cast<double>(single.size());
+  for (int k = 0; k < 720; ++k) {
+    const double d = std::remainder(k * step - best, 2 * M_PI);
+    if (std::abs(d) < 20 * M_PI / 180) continue;
+    const double c = grid[static_cast<size_t>(k)];
+    const double before = grid[static_cast<size_t>((k + 719) % 720)];
+    const double after = grid[static_cast<size_t>((k + 1) % 720)];
+    if (c <= before && c <= after && c < 4 * best_cost + quarter_px2) return std::nullopt;
+  }
+  for (int round = 0; round < 5; ++round) {
+    const double centre = best;
+    for (int k = -10; k <= 10; ++k) {
+      const double theta = centre + k * step / 10;
+      const double c = cost(theta);
+      if (c < best_cost) {
+        best_cost = c;
+        best = theta;
+      }
+    }
+    step /= 10;
+  }
+  if (!(std::sqrt(best_cost / static_cast<double>(single.size())) <= options.max_residual_px))
+    return std::nullopt;
+  // One image gives one equation more than the angle needs: a weak check. A wrong image
+  // (another bead's) can still lie near the circle's projection, at a pose the jaw does not
+  // take: turned more than max_jaw_rotation_deg from the splint frame's rest orientation (the
+  // head's axes, docs/geometry.md).
+  const calib::Rigid3 h_s = pose(best);
+  if (Eigen::AngleAxisd(h_s.rotation).angle() > options.max_jaw_rotation_deg * M_PI / 180)
+    return std::nullopt;
+  return std::make_pair(h_s, 0.5 * length_error);
+}
+
+}  // namespace
 
 FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
                                    const TrackingLayout& layout,
@@ -84,10 +193,16 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
     splint_head.push_back(g.markers[static_cast<size_t>(i)].head_mm);
   }
   const RigidFit jaw = FitRigid(splint_pts, splint_head);
-  if (!jaw.valid) return g;
+  if (jaw.valid) {
+    g.head_from_splint = jaw.to_from_from;
+    g.jaw_fit_rms_mm = jaw.rms_residual_mm;
+  } else if (const auto two = JawFromTwoPointsAndRays(cameras, layout, images, g, options)) {
+    g.head_from_splint = two->first;
+    g.jaw_fit_rms_mm = two->second;
+  } else {
+    return g;
+  }
   g.jaw_valid = true;
-  g.head_from_splint = jaw.to_from_from;
-  g.jaw_fit_rms_mm = jaw.rms_residual_mm;
   g.incisor_head_mm = g.head_from_splint * layout.incisor_in_splint_mm;
   g.jaw_hei_mm = g.incisor_head_mm.z();
   g.jaw_adv_mm = g.incisor_head_mm.x();

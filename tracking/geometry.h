@@ -36,7 +36,7 @@ struct MarkerPoint {
   bool valid = false;  // seen in both views and triangulated
   Eigen::Vector3d world_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d head_mm = Eigen::Vector3d::Zero();  // valid when the head frame is
-  double residual_px = 0;                              // RMS reprojection residual
+  double residual_px = 0;                             // RMS reprojection residual
   double uncertainty_mm = 0;
 };
 
@@ -55,12 +55,17 @@ struct FrameGeometry {
 };
 
 struct GeometryOptions {
-  double pixel_sigma_px = 0.05;      // image noise for the triangulation covariance
-  double max_residual_px = 1.0;      // a larger reprojection residual rejects the point
+  double pixel_sigma_px = 0.05;  // image noise for the triangulation covariance
+  double max_residual_px = 1.0;  // a larger reprojection residual rejects the point
+  /// With two splint markers triangulated and the others seen in one view only, the jaw
+  /// pose is found from their rays; a pose turned more than this from the splint frame's
+  /// rest orientation is taken for a wrong image and dropped.
+  double max_jaw_rotation_deg = 30.0;
 };
 
 /// Triangulates the markers (`images` indexed like `layout.markers`), fits the head frame
-/// from the references and the splint pose, and gives the incisor and JawHei/JawAdv.
+/// from the references and the splint pose (from three or more triangulated splint markers;
+/// or from two and the others' images in one view), and gives the incisor and JawHei/JawAdv.
 FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
                                    const TrackingLayout& layout,
                                    const std::vector<MarkerImages>& images,

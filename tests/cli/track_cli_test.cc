@@ -136,6 +136,8 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
   // have the jaw pose (docs/tracking.md). Where a frame has it, it must match the truth to
   // within a gross error (a wrong column, unit or frame); the accuracy figure is the
   // tracking/geometry tests'.
+  std::printf("jaw pose in %d of %d frames; JawHei RMS %.3f mm, JawAdv RMS %.3f mm\n", jaw, kFrames,
+              jaw ? std::sqrt(s_hei / jaw) : 0.0, jaw ? std::sqrt(s_adv / jaw) : 0.0);
   if (jaw > 0) {
     EXPECT_LT(std::sqrt(s_hei / jaw), 0.5);
     EXPECT_LT(std::sqrt(s_adv / jaw), 0.5);

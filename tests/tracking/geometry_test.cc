@@ -171,6 +171,42 @@ TEST(FrameGeometry, FromExactProjectionsIsExact) {
   EXPECT_LE(e.max_head_fit, 1e-6);
 }
 
+// Only two splint markers seen in both views, the third in the front view alone (its profile
+// image lost, as the splint's bar often makes it there): the jaw pose from the two 3D points
+// and the third's ray. Exact projections give the exact jaw; 0.05 px of image noise keeps
+// JawHei and JawAdv within 0.1 mm; a wrong third image (another bead's, 12 px off) gives no
+// jaw pose rather than a wrong one.
+TEST(FrameGeometry, JawFromTwoSplintPointsAndTheThirdsRay) {
+  std::mt19937 rng(9);
+  for (const std::string lost : {"splint1", "splint2", "splint3"}) {
+    for (const double sigma_px : {0.0, 0.05}) {
+      std::normal_distribution<double> noise(0.0, sigma_px / std::sqrt(2.0) + 1e-12);
+      const std::string what = lost + " profile image lost, noise " + std::to_string(sigma_px);
+      const GeometryErrors e =
+          RunGeometry(what.c_str(), false,
+                      [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+                          const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
+                        if (p.name == lost && v == 1) return std::nullopt;
+                        return p.image_px[v] + Eigen::Vector2d(noise(rng), noise(rng));
+                      });
+      EXPECT_EQ(e.n_jaw, e.n_frames) << what;
+      EXPECT_LE(e.RmsHei(), sigma_px > 0 ? 0.1 : 1e-4) << what;
+      EXPECT_LE(e.RmsAdv(), sigma_px > 0 ? 0.1 : 1e-4) << what;
+    }
+  }
+  const GeometryErrors wrong =
+      RunGeometry("splint1 front image on another bead", false,
+                  [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+                      const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
+                    if (p.name == "splint1") {
+                      if (v == 1) return std::nullopt;
+                      return p.image_px[v] + Eigen::Vector2d(12, 0);
+                    }
+                    return p.image_px[v];
+                  });
+  EXPECT_EQ(wrong.n_jaw, 0);
+}
+
 // Through the bead detector on rendered frames (what it reaches today; see docs/tracking.md).
 TEST(FrameGeometry, FromMeasuredBeadsOnRenderedFrames) {
   std::mt19937 rng(5);
