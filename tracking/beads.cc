@@ -440,6 +440,18 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     if (kept < 12) break;
   }
   const Eigen::Vector2d c_start = c;
+  // The ring's spread about its plane in chroma (grey levels, per channel): the scale of the
+  // band residuals the coloured beads' fit down-weights (below).
+  double chroma_scale = 1.0;
+  {
+    std::vector<double> r2;
+    for (size_t i = 0; i < ring.size(); ++i) {
+      if (!use[i]) continue;
+      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      r2.push_back((ring[i].q - plane.transpose() * a).tail<2>().norm());
+    }
+    if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
+  }
 
   auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
     double s = 0;
@@ -552,6 +564,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     hs = best_excess;
   }
   bool ok = true;
+  double inlier_fraction = 1;
   // One Gauss-Newton run with N parameters (4: the disc; 7: and the highlight), in fixed-size
   // matrices (the 4-parameter case runs for most beads and is the one to keep fast).
   auto gauss_newton = [&]<int N>(std::integral_constant<int, N>) {
@@ -560,7 +573,14 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
       Mat jtj = Mat::Zero();
       Vec jtr = Vec::Zero();
-      double ss = 0;
+      double ss = 0, sw = 0;
+      // Coloured beads (the splint's): a one-sided Tukey biweight. Pixels with far more chroma
+      // than the model are another object over the background (the splint's grey bar, teeth
+      // or the mouth behind it) and get no weight; less chroma is bead-like and keeps its
+      // weight, so that a neighbouring bead still breaks the fit. Wide at first (the start may
+      // be a pixel off), then at the noise's scale. White skin beads: plain least squares.
+      const double tukey =
+          std::max(4.685 * chroma_scale, (it < 2 ? 0.5 : 0.25) * std::max(1.0, out.contrast_grey));
       for (const EdgePixel& e : band) {
         const double dx = e.x - c.x(), dy = e.y - c.y();
         const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
@@ -583,11 +603,23 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
           j(6) = hs * spot * hy * h_inv_var;
         }
         const double res = e.s_chroma - model;
-        jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j);
-        jtr += j * res;
-        ss += res * res;
+        double wt = 1;
+        if (model_highlight) {
+          const double u = std::max(0.0, res) / tukey;
+          if (u >= 1) continue;
+          wt = (1 - u * u) * (1 - u * u);
+        }
+        jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j, wt);
+        jtr += wt * j * res;
+        ss += wt * res * res;
+        sw += wt;
       }
-      rms = std::sqrt(ss / static_cast<double>(band.size())) / std::max(1.0, out.contrast_grey);
+      inlier_fraction = sw / static_cast<double>(band.size());
+      if (sw < 6) {
+        ok = false;
+        break;
+      }
+      rms = std::sqrt(ss / sw) / std::max(1.0, out.contrast_grey);
       if constexpr (N == 7) {
         // Marquardt damping on the highlight's centre: undetermined while hs is near 0.
         for (int k = 5; k < 7; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
@@ -620,6 +652,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   out.centre_px = c + Eigen::Vector2d(window.x, window.y);
   out.radius_px = r;
   out.rms_residual = rms;
+  ok = ok && inlier_fraction >= 0.6;
   const bool outline_ok = ok && r >= opt.min_radius_ratio * r0 && r <= opt.max_radius_ratio * r0 &&
                           rms <= opt.max_rms_residual;
   // With a known lamp, the shading refines the outline's centre (far more contrast in
