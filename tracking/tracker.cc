@@ -2,7 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
+
+#include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "tracking/assignment.h"
 #include "util/error.h"
@@ -377,6 +381,101 @@ void Tracker::AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicte
   }
 }
 
+std::optional<std::vector<Eigen::Vector2d>> Tracker::SplintPattern(
+    const cv::Mat& bgr, size_t v, const std::vector<Eigen::Vector2d>& pattern) const {
+  if (pattern.size() < 2) return std::nullopt;
+  // The window: the pattern's box grown by the reach, inside the view region.
+  cv::Rect2d box(pattern[0].x(), pattern[0].y(), 0, 0);
+  for (const auto& p : pattern) box |= cv::Rect2d(p.x(), p.y(), 1, 1);
+  const double reach = options_.splint_search_px;
+  const cv::Rect window =
+      cv::Rect(static_cast<int>(box.x - reach), static_cast<int>(box.y - reach),
+               static_cast<int>(box.width + 2 * reach), static_cast<int>(box.height + 2 * reach)) &
+      regions_[v];
+  if (window.area() == 0) return std::nullopt;
+  // Pixels of the splint markers' colour: direction within 0.2 rad of it, brightness at
+  // least 0.2 of it (a view lit from behind shows them dark).
+  const cv::Vec3d c =
+      layout_.markers[static_cast<size_t>(layout_.IndicesOf(MarkerKind::kSplint)[0])].colour_bgr;
+  const double c_norm = std::sqrt(c.dot(c));
+  cv::Mat mask(window.size(), CV_8U, cv::Scalar(0));
+  for (int y = 0; y < window.height; ++y) {
+    const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    uchar* mr = mask.ptr<uchar>(y);
+    for (int x = 0; x < window.width; ++x, row += 3) {
+      const cv::Vec3d q(row[0], row[1], row[2]);
+      const double q_norm = std::sqrt(q.dot(q));
+      if (q_norm < 0.2 * c_norm) continue;
+      mr[x] = q.dot(c) / (q_norm * c_norm) > std::cos(0.2) ? 255 : 0;
+    }
+  }
+  cv::Mat labels, stats, centroids;
+  const int nc = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+  std::vector<Eigen::Vector2d> blobs;
+  for (int l = 1; l < nc; ++l)
+    if (stats.at<int>(l, cv::CC_STAT_AREA) >= 3)
+      blobs.emplace_back(centroids.at<double>(l, 0) + window.x,
+                         centroids.at<double>(l, 1) + window.y);
+  // The blobs that, one to one, best match the pattern under a 2D rigid motion (the jaw turns
+  // as it opens): every assignment of distinct blobs to the pattern's points (at most 8
+  // blobs, 4 points), the rigid fit's RMS residual; the best below 2 px or 0.15 of the
+  // pattern's RMS size, and no other assignment within three times its residual (+0.5 px).
+  const size_t m = pattern.size();
+  if (m > 4 || blobs.size() < m || blobs.size() > 8) return std::nullopt;
+  double best = std::numeric_limits<double>::infinity(), second = best;
+  std::vector<size_t> pick(m), best_pick;
+  std::vector<char> used(blobs.size(), 0);
+  auto rigid_rms = [&](const std::vector<size_t>& a) {
+    Eigen::Vector2d mp = Eigen::Vector2d::Zero(), mb = Eigen::Vector2d::Zero();
+    for (size_t k = 0; k < m; ++k) {
+      mp += pattern[k];
+      mb += blobs[a[k]];
+    }
+    mp /= static_cast<double>(m);
+    mb /= static_cast<double>(m);
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (size_t k = 0; k < m; ++k) cov += (blobs[a[k]] - mb) * (pattern[k] - mp).transpose();
+    const double angle = std::atan2(cov(1, 0) - cov(0, 1), cov(0, 0) + cov(1, 1));
+    const Eigen::Matrix2d r = Eigen::Rotation2Dd(angle).toRotationMatrix();
+    double ss = 0;
+    for (size_t k = 0; k < m; ++k) ss += (r * (pattern[k] - mp) + mb - blobs[a[k]]).squaredNorm();
+    return std::sqrt(ss / static_cast<double>(m));
+  };
+  std::function<void(size_t)> assign = [&](size_t k) {
+    if (k == m) {
+      const double e = rigid_rms(pick);
+      if (e < best) {
+        second = best;
+        best = e;
+        best_pick = pick;
+      } else if (e < second) {
+        second = e;
+      }
+      return;
+    }
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      if (used[b]) continue;
+      used[b] = 1;
+      pick[k] = b;
+      assign(k + 1);
+      used[b] = 0;
+    }
+  };
+  assign(0);
+  // The jaw turns about a horizontal axis: seen from the front the pattern is foreshortened,
+  // not only moved, so the rigid fit is only a plausibility bound, relative to its size.
+  Eigen::Vector2d centre = Eigen::Vector2d::Zero();
+  for (const auto& p : pattern) centre += p;
+  centre /= static_cast<double>(m);
+  double spread = 0;
+  for (const auto& p : pattern) spread += (p - centre).squaredNorm();
+  spread = std::sqrt(spread / static_cast<double>(m));
+  if (!(best < std::max(2.0, 0.15 * spread)) || second < 3 * best + 0.5) return std::nullopt;
+  std::vector<Eigen::Vector2d> out;
+  for (size_t k = 0; k < m; ++k) out.push_back(blobs[best_pick[k]]);
+  return out;
+}
+
 void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
                         std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const {
   const size_t n = out.beads.size();
@@ -394,12 +493,39 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (measured(i, v)) images[i].image_px[v] = out.beads[i][v].centre_px;
   const FrameGeometry g = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
   if (!g.head_valid) return;
+  // Without this frame's jaw pose the splint markers are predicted where they were last seen;
+  // a fast jaw movement takes them out of reach. They are the only beads of their colour:
+  // their pattern is searched for around that prediction, per view (SplintPattern).
+  std::array<std::vector<std::optional<Eigen::Vector2d>>, 2> splint_at;  // by marker
+  std::array<bool, 2> by_colour{false, false};
+  if (!g.jaw_valid && head_from_splint_) {
+    const std::vector<int> splint = layout_.IndicesOf(MarkerKind::kSplint);
+    for (size_t v = 0; v < 2; ++v) {
+      std::vector<Eigen::Vector2d> pattern;
+      for (int i : splint) {
+        const auto px = cameras_[v].Project(
+            g.world_from_head *
+            (*head_from_splint_ * layout_.markers[static_cast<size_t>(i)].rest_mm));
+        if (!px) break;
+        pattern.push_back(*px);
+      }
+      if (pattern.size() != splint.size()) continue;
+      const auto found = SplintPattern(bgr, v, pattern);
+      if (!found) continue;
+      by_colour[v] = true;
+      splint_at[v].assign(n, std::nullopt);
+      for (size_t k = 0; k < splint.size(); ++k)
+        splint_at[v][static_cast<size_t>(splint[k])] = (*found)[k];
+    }
+  }
   for (size_t i = 0; i < n; ++i) {
     const MarkerSpec& m = layout_.markers[i];
     Eigen::Vector3d head;
     if (m.kind == MarkerKind::kSplint) {
       if (g.jaw_valid) {
         head = g.head_from_splint * m.rest_mm;
+      } else if (by_colour[0] || by_colour[1]) {
+        head = *head_from_splint_ * m.rest_mm;  // the last jaw pose (placed by colour below)
       } else if (tracks_[i].head_mm) {
         head = *tracks_[i].head_mm;
       } else {
@@ -413,7 +539,9 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
     const Eigen::Vector3d world = g.world_from_head * head;
     for (size_t v = 0; v < 2; ++v) {
       if (measured(i, v)) continue;
-      const auto px = cameras_[v].Project(world);
+      auto px = cameras_[v].Project(world);
+      const bool by_pattern = m.kind == MarkerKind::kSplint && by_colour[v];
+      if (by_pattern) px = splint_at[v][i];
       const Eigen::Vector3d cam = cameras_[v].cam_from_world * world.homogeneous();
       if (!px || cam.z() <= 0) continue;
       if (!regions_[v].contains(cv::Point(static_cast<int>(px->x()), static_cast<int>(px->y()))))
@@ -426,8 +554,12 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       prior.shaded_fit = options_.shaded_fit[v];
       BeadDetectorOptions bead_options = options_.bead;
       bead_options.search_radius_px = options_.reacquire_radius_px;
+      // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
+      // splint markers' predictions bound the search (the skin beads' are stale here).
+      if (by_pattern) bead_options.search_radius_px = 3.0;
       for (size_t j = 0; j < n; ++j) {
         if (j == i || !out.flags[j].predicted[v]) continue;
+        if (by_pattern && layout_.markers[j].kind != MarkerKind::kSplint) continue;
         const Eigen::Vector2d other = measured(j, v) ? out.beads[j][v].centre_px : predicted[v][j];
         bead_options.search_radius_px = std::min(
             bead_options.search_radius_px, options_.neighbour_fraction * (other - *px).norm());

@@ -37,6 +37,10 @@ struct TrackerOptions {
   /// The most a marker moves in the head frame per frame (mm): a larger step means it took
   /// another bead (flagged inconsistent, not used).
   double max_step_mm = 4.0;
+  /// Without a jaw pose, the splint markers' pattern is searched for this far (px) around
+  /// their last prediction, by their colour (a fast jaw movement takes them out of reach),
+  /// and matched to it under a 2D rigid motion.
+  double splint_search_px = 40.0;
   /// Two markers whose measured centres lie closer than this fraction of the bead radius
   /// claim the same bead; the beads are then assigned to the markers by minimum total
   /// squared distance to their predictions (optimal assignment), and a marker left without
@@ -133,6 +137,11 @@ class Tracker {
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
   void AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicted,
                    const std::vector<double>& gates, TrackedFrame& out) const;
+  /// The splint markers found by their colour in view v: the blobs of their colour within
+  /// splint_search_px of their predicted pattern that match it one to one under a 2D rigid
+  /// motion (unambiguously; within 2 px or 0.15 of the pattern's size), in its order.
+  std::optional<std::vector<Eigen::Vector2d>> SplintPattern(
+      const cv::Mat& bgr, size_t v, const std::vector<Eigen::Vector2d>& pattern) const;
   void Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
                  std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const;
 

@@ -131,13 +131,13 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
                           std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_adv)]),
                       2);
   }
-  // NOT YET: in this take the jaw opens from the first frame (several pixels per frame at the
-  // splint) and one splint marker is rejected in the profile view, so that few or no frames
-  // have the jaw pose (docs/tracking.md). Where a frame has it, it must match the truth to
-  // within a gross error (a wrong column, unit or frame); the accuracy figure is the
-  // tracking/geometry tests'.
-  std::printf("jaw pose in %d of %d frames; JawHei RMS %.3f mm, JawAdv RMS %.3f mm\n", jaw, kFrames,
-              jaw ? std::sqrt(s_hei / jaw) : 0.0, jaw ? std::sqrt(s_adv / jaw) : 0.0);
+  // In this take the jaw opens from the first frame, by more than 20 px a frame at the splint
+  // in the front view. The splint markers are found again by their colour's pattern
+  // (Tracker::SplintPattern), so that 5 of the 12 frames have the jaw pose (1 before); in the
+  // others a splint marker is still rejected in the profile view (docs/tracking.md). Where a
+  // frame has it, it must match the truth to within a gross error (a wrong column, unit or
+  // frame); the accuracy figure is the tracking/geometry tests'.
+  EXPECT_GE(jaw, 4);
   if (jaw > 0) {
     EXPECT_LT(std::sqrt(s_hei / jaw), 0.5);
     EXPECT_LT(std::sqrt(s_adv / jaw), 0.5);
