@@ -103,17 +103,29 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       ViewTrack& vt = t.views[static_cast<size_t>(v)];
       BeadPrior prior;
       BeadDetectorOptions bead_options = options_.bead;
+      // The last measured radius, held within 0.8-1.25 of the one expected from the bead's
+      // diameter and predicted depth: each measure may be a little small (accepted down to
+      // min_radius_ratio of its prior), and taken as the next prior it would ratchet down.
+      auto tracked_radius = [&]() {
+        if (!world) world = PredictWorld(i);
+        const double z =
+            (cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous()).z();
+        if (z <= 0) return vt.radius_px;
+        const double expected =
+            cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z;
+        return std::clamp(vt.radius_px, 0.8 * expected, 1.25 * expected);
+      };
       if (vt.last_px) {
         prior.predicted_px =
             vt.previous_px ? Eigen::Vector2d(2 * *vt.last_px - *vt.previous_px) : *vt.last_px;
-        prior.radius_px = vt.radius_px;
+        prior.radius_px = tracked_radius();
       } else if (vt.seen_px) {
         // Missed recently (hidden, or a labelling click): search around the last sighting,
         // wider with every missed frame.
         // The last image velocity carries on through the gap (a jaw bead keeps moving).
         prior.predicted_px = *vt.seen_px + static_cast<double>(vt.frames_missed) * vt.velocity_px;
         if (vt.radius_px > 0) {
-          prior.radius_px = vt.radius_px;
+          prior.radius_px = tracked_radius();
         } else {
           if (!world) world = PredictWorld(i);
           const Eigen::Vector3d cam =

@@ -212,5 +212,63 @@ TEST(Tracker, EstimatesEachViewsLampAndRefinesTheBeads) {
   EXPECT_LT(rms[1], 0.8 * rms[0]);
 }
 
+// A take run forward and back three times (228 frames; the chroma fit alone, as in
+// bench_tracking's fastest case): each measured bead's radius stays near the one its
+// diameter and depth give. (Each
+// measure was taken as the next frame's prior radius, and a measure may be accepted down to
+// 0.6 of its prior: over a long take the radius could ratchet down until the detector's
+// precondition failed and the process aborted.)
+TEST(Tracker, RadiiHoldOverALongTake) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, synth::SceneOptions{});
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  TrackerOptions options;
+  options.shaded_fit = {false, false};
+  Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                  {testing::RegionRect(scene.rig(), calib::View::kFront),
+                   testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                  layout, synth::DefaultWorldFromHead(), options);
+  const auto session = synth::GenerateSession({"a", "u"}, 20, 3);
+  std::vector<cv::Mat> frames(session.size());
+  std::vector<synth::FrameTruth> truths;
+  for (size_t f = 0; f < session.size(); ++f)
+    truths.push_back(scene.Render(static_cast<int64_t>(f), session[f], frames[f]));
+  std::vector<MarkerImages> clicks(layout.markers.size());
+  for (const auto& p : truths[0].points) {
+    const int i = layout.IndexOf(p.name);
+    if (i < 0) continue;
+    for (int v = 0; v < 2; ++v)
+      if (p.visible[v])
+        clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
+  }
+  tracker.SetInitialImages(clicks);
+  const size_t period = 2 * frames.size() - 2;
+  double worst_low = 1e9, worst_high = 0;
+  int measured = 0;
+  for (size_t f = 0; f < 3 * period; ++f) {
+    const size_t k = f % period < frames.size() ? f % period : period - f % period;
+    const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), frames[k]);
+    std::map<std::string, const synth::PointTruth*> by_name;
+    for (const auto& p : truths[k].points) by_name[p.name] = &p;
+    for (size_t i = 0; i < layout.markers.size(); ++i)
+      for (int v = 0; v < 2; ++v) {
+        const BeadMeasurement& b = out.beads[i][static_cast<size_t>(v)];
+        if (!b.found()) continue;
+        const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
+        const double expected = testing::BeadRadiusPx(scene.rig(), static_cast<calib::View>(v),
+                                                      p.world_mm, synth_layout.bead_diameter_mm);
+        worst_low = std::min(worst_low, b.radius_px / expected);
+        worst_high = std::max(worst_high, b.radius_px / expected);
+        ++measured;
+      }
+  }
+  std::printf("%d bead measures over %zu frames: radius / expected from %.2f to %.2f\n", measured,
+              3 * period, worst_low, worst_high);
+  EXPECT_GT(measured, 3000);
+  EXPECT_GE(worst_low, 0.45);
+  EXPECT_LE(worst_high, 1.9);
+}
+
 }  // namespace
 }  // namespace artiface::tracking
