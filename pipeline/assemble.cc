@@ -137,6 +137,8 @@ std::optional<std::string> FillUnseenInnerLipDepth(session::SessionStore& store,
                                                    std::vector<std::vector<double>>& rows,
                                                    const std::vector<bool>& depth_seen) {
   ARTIFACE_CHECK(rows.size() == depth_seen.size());
+  if (std::find(depth_seen.begin(), depth_seen.end(), false) == depth_seen.end())
+    return std::nullopt;  // every row's depth was measured
   auto index_of = [&](const std::string& name) -> int {
     for (size_t i = 0; i < layout.points.size(); ++i)
       if (layout.points[i] == name) return static_cast<int>(i);
@@ -152,8 +154,6 @@ std::optional<std::string> FillUnseenInnerLipDepth(session::SessionStore& store,
   auto x_of = [&](const std::vector<double>& pts, int k) {
     return pts[3 * static_cast<size_t>(lip[static_cast<size_t>(k - 1)])];
   };
-  if (std::none_of(depth_seen.begin(), depth_seen.end(), [](bool b) { return !b; }))
-    return std::nullopt;
   // The speaker's frames with the inner depth measured: (x05, x05 - x20), (x13, x13 - x27).
   std::array<std::vector<double>, 2> outer, offset;
   for (const session::Take& t : store.Takes()) {

@@ -52,7 +52,7 @@ namespace {
 // The jaw pose when only two splint markers are triangulated: they fix it but for a rotation
 // about the line through them, which the images of the others, seen in one view only, fix in
 // turn (each gives two equations). The rotation angle minimising their reprojection error:
-// a 0.5 deg grid over the turn, then three rounds of finer grids. Nothing if the two
+// a 0.5 deg grid over the turn, then five rounds of grids ten times finer each. Nothing if the two
 // markers' distance differs from the layout's by more than max_length_error_mm (one of them
 // is another bead), if no other splint image is there, or if the images' RMS reprojection
 // error exceeds options.max_residual_px, or if the pose is turned more than

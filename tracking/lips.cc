@@ -495,8 +495,25 @@ std::vector<int> Arc(int i, int j, int n) {
   return out;
 }
 
+// +1 if the head's +x runs toward larger image columns in `cam`, else -1.
+int AnteriorDirection(const calib::ViewCamera& cam, const calib::Rigid3& world_from_head) {
+  const auto pa = cam.Project(world_from_head * Eigen::Vector3d(10, 0, 0));
+  const auto p0 = cam.Project(world_from_head * Eigen::Vector3d(0, 0, 0));
+  return !pa || !p0 || pa->x() >= p0->x() ? 1 : -1;
+}
+
+// The column (roi) of row j's most anterior opening pixel (toward `dir`), or -1.
+int MostAnteriorDark(const ViewWork& w, int j, int dir) {
+  const uchar* d = w.dark.ptr<uchar>(j);
+  for (int step = 0; step < w.dark.cols; ++step) {
+    const int i = dir > 0 ? w.dark.cols - 1 - step : step;
+    if (d[i]) return i;
+  }
+  return -1;
+}
+
 // The corner of a contour (points (x, z) on a plane, a closed loop; NaN where unknown) whose
-// most posterior point is `tip`: lines z = a + b x fitted to each branch from 1.5 to 5 mm
+// most posterior point is `tip`: lines z = a + b x fitted to each branch from 1.5 to 6 mm
 // from that point, intersected. Nothing if a branch has too few points, if the branches do
 // not make a corner of at least 15 degrees, or if the corner lies more than 2 mm behind the tip.
 std::optional<Eigen::Vector2d> CornerOfBranches(const std::vector<Eigen::Vector2d>& xz, int tip) {
@@ -536,23 +553,13 @@ std::optional<Eigen::VectorXd> OpeningFrontEdge(const ViewWork& w, const calib::
                                                 const calib::Rigid3& world_from_head, double z_lo,
                                                 double z_hi) {
   if (!(z_hi > z_lo) || w.dark_px < 3) return std::nullopt;
-  const auto pa = cam.Project(world_from_head * Eigen::Vector3d(10, 0, 0));
-  const auto p0 = cam.Project(world_from_head * Eigen::Vector3d(0, 0, 0));
-  const int dir = !pa || !p0 || pa->x() >= p0->x() ? 1 : -1;  // the head's +x along a row
+  const int dir = AnteriorDirection(cam, world_from_head);
   const double level = 0.5 * (w.lip_level + w.mouth_level);
   const double margin = std::min(1.0, 0.2 * (z_hi - z_lo));
   std::vector<double> zs, xs;
   for (int j = 0; j < w.dark.rows; ++j) {
-    const uchar* d = w.dark.ptr<uchar>(j);
     const float* f = w.f.ptr<float>(j);
-    int last = -1;  // the row's most anterior opening pixel
-    for (int step = 0; step < w.dark.cols; ++step) {
-      const int i = dir > 0 ? w.dark.cols - 1 - step : step;
-      if (d[i]) {
-        last = i;
-        break;
-      }
-    }
+    const int last = MostAnteriorDark(w, j, dir);
     if (last < 0) continue;
     // From two pixels inside the opening, forward to the first upward crossing of the level;
     // the lips must then reach their level within four pixels.
@@ -774,20 +781,15 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
   // The opening's front edge (rough: its most anterior pixels), for the inner points' depth.
   double x_open = kNaN;
   if (pw.dark_px >= 3) {
-    // The last dark pixel of each row and column in the direction of the head's +x.
-    const Eigen::Vector3d ax = world_from_head * Eigen::Vector3d(10, 0, 0);
-    const Eigen::Vector3d a0 = world_from_head * Eigen::Vector3d(0, 0, 0);
-    const auto pa = prof_cam.Project(ax), p0 = prof_cam.Project(a0);
-    const bool right = !pa || !p0 || pa->x() >= p0->x();
-    for (int j = 0; j < pw.dark.rows; ++j)
-      for (int step = 0; step < pw.dark.cols; ++step) {
-        const int i = right ? pw.dark.cols - 1 - step : step;
-        if (!pw.dark.at<uchar>(j, i)) continue;
-        const auto p = OnPlane(
-            RayOf(prof_cam, head_from_world, Eigen::Vector2d(i + pw.roi.x, j + pw.roi.y)), 1, 0.0);
-        if (p && (std::isnan(x_open) || p->x() > x_open)) x_open = p->x();
-        break;  // the row's most anterior dark pixel
-      }
+    // The last dark pixel of each row in the direction of the head's +x.
+    const int dir = AnteriorDirection(prof_cam, world_from_head);
+    for (int j = 0; j < pw.dark.rows; ++j) {
+      const int i = MostAnteriorDark(pw, j, dir);
+      if (i < 0) continue;
+      const auto p = OnPlane(
+          RayOf(prof_cam, head_from_world, Eigen::Vector2d(i + pw.roi.x, j + pw.roi.y)), 1, 0.0);
+      if (p && (std::isnan(x_open) || p->x() > x_open)) x_open = p->x();
+    }
   }
 
   // 2b. Front: the commissures. Map the contour onto a plane x = const.
@@ -1142,7 +1144,7 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
       const double y = s * half_w;
       const double xu = k == 3 ? x_mid_u : inner_depth(d_upper, x05, x_mid_u, s);
       const double xl = k == 3 ? x_mid_l : inner_depth(d_lower, x13, x_mid_l, -s);
-      Eigen::Vector3d up, lo;
+      Eigen::Vector3d up = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Zero();
       const double zg = 0.5 * (z_at(uy, uz, y) + z_at(ly, lz, y));
       const bool ok = inner_pair(xu, xl, y, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
       if (ok) {

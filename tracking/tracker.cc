@@ -55,6 +55,11 @@ void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
     }
 }
 
+double Tracker::ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const {
+  const double z = (cameras_[v].cam_from_world * world.homogeneous()).z();
+  return z > 0 ? cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z : 0.0;
+}
+
 std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
   const MarkerSpec& m = layout_.markers[i];
   Eigen::Vector3d head;
@@ -108,11 +113,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       // min_radius_ratio of its prior), and taken as the next prior it would ratchet down.
       auto tracked_radius = [&]() {
         if (!world) world = PredictWorld(i);
-        const double z =
-            (cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous()).z();
-        if (z <= 0) return vt.radius_px;
-        const double expected =
-            cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z;
+        const double expected = ExpectedRadiusPx(static_cast<size_t>(v), *world);
+        if (expected <= 0) return vt.radius_px;
         return std::clamp(vt.radius_px, 0.8 * expected, 1.25 * expected);
       };
       if (vt.last_px) {
@@ -128,23 +130,17 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
           prior.radius_px = tracked_radius();
         } else {
           if (!world) world = PredictWorld(i);
-          const Eigen::Vector3d cam =
-              cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous();
-          if (cam.z() <= 0) continue;
-          prior.radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
-                            layout_.bead_diameter_mm / cam.z();
+          prior.radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
+          if (prior.radius_px <= 0) continue;
         }
         bead_options.search_radius_px = std::min(options_.reacquire_radius_px,
                                                  options_.bead.search_radius_px + vt.frames_missed);
       } else {
         if (!world) world = PredictWorld(i);
         const auto px = cameras_[static_cast<size_t>(v)].Project(*world);
-        const Eigen::Vector3d cam =
-            cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous();
-        if (!px || cam.z() <= 0) continue;
+        prior.radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
+        if (!px || prior.radius_px <= 0) continue;
         prior.predicted_px = *px;
-        prior.radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
-                          layout_.bead_diameter_mm / cam.z();
         bead_options.search_radius_px = options_.reacquire_radius_px;
         out.quality.cold = true;
       }
@@ -159,12 +155,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (vt.last_px) prior.light_in_view = light_[static_cast<size_t>(v)];
       if (prior.light_in_view) {  // the shaded fit holds the radius: from the depth
         if (!world) world = PredictWorld(i);
-        const double z =
-            (cameras_[static_cast<size_t>(v)].cam_from_world * world->homogeneous()).z();
-        if (z > 0) {
-          prior.shaded_radius_px = cameras_[static_cast<size_t>(v)].intrinsics.fx_px * 0.5 *
-                                   layout_.bead_diameter_mm / z;
-        }
+        prior.shaded_radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
       }
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
@@ -292,11 +283,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       for (size_t i = 0; i < n; ++i) {
         const MarkerPoint& p = out.geometry.markers[i];
         if (!p.valid || !images[i].image_px[v] || out.flags[i].inconsistent) continue;
-        const double z = (cameras_[v].cam_from_world * p.world_mm.homogeneous()).z();
-        if (z <= 0) continue;
         BeadPrior prior;
+        prior.radius_px = ExpectedRadiusPx(v, p.world_mm);
+        if (prior.radius_px <= 0) continue;
         prior.predicted_px = *images[i].image_px[v];
-        prior.radius_px = cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z;
         prior.colour_bgr = layout_.markers[i].colour_bgr;
         prior.region = regions_[v];
         beads.push_back(prior);
@@ -554,13 +544,13 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       auto px = cameras_[v].Project(world);
       const bool by_pattern = m.kind == MarkerKind::kSplint && by_colour[v];
       if (by_pattern) px = splint_at[v][i];
-      const Eigen::Vector3d cam = cameras_[v].cam_from_world * world.homogeneous();
-      if (!px || cam.z() <= 0) continue;
+      const double radius = ExpectedRadiusPx(v, world);
+      if (!px || radius <= 0) continue;
       if (!regions_[v].contains(cv::Point(static_cast<int>(px->x()), static_cast<int>(px->y()))))
         continue;
       BeadPrior prior;
       prior.predicted_px = *px;
-      prior.radius_px = cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / cam.z();
+      prior.radius_px = radius;
       prior.colour_bgr = m.colour_bgr;
       prior.region = regions_[v];
       prior.shaded_fit = options_.shaded_fit[v];

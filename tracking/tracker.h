@@ -135,6 +135,9 @@ class Tracker {
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+  /// A bead's silhouette radius (px) in view v from its diameter and the depth of `world`;
+  /// 0 if it is behind the camera.
+  double ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const;
   void AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicted,
                    const std::vector<double>& gates, TrackedFrame& out) const;
   /// The splint markers found by their colour in view v: the blobs of their colour within

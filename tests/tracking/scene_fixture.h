@@ -2,6 +2,7 @@
 // priors taken from the ground truth (perturbed like a prediction would be).
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,8 @@
 #include "calib/camera.h"
 #include "synth/scene.h"
 #include "tracking/beads.h"
+#include "tracking/geometry.h"
+#include "tracking/layout.h"
 
 namespace artiface::tracking::testing {
 
@@ -39,6 +42,25 @@ inline bool HasNeighbour(const synth::FrameTruth& truth, const synth::PointTruth
     if ((q.image_px[view] - p.image_px[view]).norm() < distance_px) return true;
   }
   return false;
+}
+
+/// The initial labelling from a frame's truth: each marker's image in every view where it is
+/// visible, rounded to the nearest pixel like a click if `round_to_pixel`.
+inline std::vector<MarkerImages> ClicksFromTruth(const TrackingLayout& layout,
+                                                 const synth::FrameTruth& truth,
+                                                 bool round_to_pixel) {
+  std::vector<MarkerImages> clicks(layout.markers.size());
+  for (const auto& p : truth.points) {
+    const int i = layout.IndexOf(p.name);
+    if (i < 0) continue;
+    for (int v = 0; v < 2; ++v) {
+      if (!p.visible[v]) continue;
+      const Eigen::Vector2d q = p.image_px[v];
+      clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] =
+          round_to_pixel ? Eigen::Vector2d(std::round(q.x()), std::round(q.y())) : q;
+    }
+  }
+  return clicks;
 }
 
 }  // namespace artiface::tracking::testing

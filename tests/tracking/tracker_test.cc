@@ -37,17 +37,8 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   const auto session = synth::GenerateSession({"a", "u"}, 40, 3);
   {
     // The initial labelling: a click on each marker of the first frame, to the nearest pixel.
-    const synth::FrameTruth first = scene.Truth(0, session[0]);
-    std::vector<MarkerImages> clicks(layout.markers.size());
-    for (const auto& p : first.points) {
-      const int i = layout.IndexOf(p.name);
-      if (i < 0) continue;
-      for (int v = 0; v < 2; ++v)
-        if (p.visible[v])
-          clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] =
-              Eigen::Vector2d(std::round(p.image_px[v].x()), std::round(p.image_px[v].y()));
-    }
-    tracker.SetInitialImages(clicks);
+    tracker.SetInitialImages(
+        testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true));
   }
   // Frames with no face (every bead lost): three in a row.
   constexpr int kBlank = 47, kBlankLast = 49;
@@ -234,15 +225,7 @@ TEST(Tracker, RadiiHoldOverALongTake) {
   std::vector<synth::FrameTruth> truths;
   for (size_t f = 0; f < session.size(); ++f)
     truths.push_back(scene.Render(static_cast<int64_t>(f), session[f], frames[f]));
-  std::vector<MarkerImages> clicks(layout.markers.size());
-  for (const auto& p : truths[0].points) {
-    const int i = layout.IndexOf(p.name);
-    if (i < 0) continue;
-    for (int v = 0; v < 2; ++v)
-      if (p.visible[v])
-        clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
-  }
-  tracker.SetInitialImages(clicks);
+  tracker.SetInitialImages(testing::ClicksFromTruth(layout, truths[0], /*round_to_pixel=*/false));
   const size_t period = 2 * frames.size() - 2;
   double worst_low = 1e9, worst_high = 0;
   int measured = 0;
