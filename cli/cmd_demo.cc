@@ -65,15 +65,6 @@ void PlantedDemo(const std::string& out, unsigned seed) {
   std::printf("Models, plots and the table are in %s\n", out.c_str());
 }
 
-// Stated tolerances of the recovered-versus-true comparison (RMS over the items'
-// representative frames), mm. Points are 3D distances in the head frame.
-double Tolerance(const std::string& name) {
-  if (name == "skin") return 0.3;
-  if (name == "incisor") return 0.5;
-  if (name == "lips") return 0.5;
-  return 0.3;  // measures
-}
-
 void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int calibration_frames,
                int jobs) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -134,14 +125,14 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
     if (r.compared == 0) {
       verdict = "MISSING: not recovered from video";
       ++missing_rows;
-    } else if (r.rms <= Tolerance(r.name)) {
+    } else if (r.rms <= pipeline::ComparisonTolerance(r.name)) {
       verdict = r.missing ? "within tolerance where present" : "within tolerance";
     } else {
       verdict = "OUT OF TOLERANCE";
       ++failed;
     }
     std::printf("%-8s %9d %8d %9.3f %9.3f %10.2f  %s\n", r.name.c_str(), r.compared, r.missing,
-                r.rms, r.max, Tolerance(r.name), verdict.c_str());
+                r.rms, r.max, pipeline::ComparisonTolerance(r.name), verdict.c_str());
   }
   for (const auto& r : cmp.lip_breakdown)
     std::printf("  of which %-19s %6d values, RMS %.3f, max %.3f mm\n", r.name.c_str(), r.compared,

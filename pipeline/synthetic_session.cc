@@ -236,6 +236,12 @@ TruthComparison CompareWithTruth(session::SessionStore& s, const SyntheticStudy&
   return out;
 }
 
+double ComparisonTolerance(const std::string& name) {
+  if (name == "skin") return 0.3;
+  if (name == "incisor" || name == "lips") return 0.5;
+  return 0.3;  // measures
+}
+
 IdentityCheck CheckIdentities(session::SessionStore& s, const SyntheticStudy& st, double wrong_mm) {
   const ResultLayout layout = GetResultLayout(s);
   IdentityCheck out;

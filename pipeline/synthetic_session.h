@@ -61,6 +61,9 @@ model::Observations TruthAtRepresentativeFrames(session::SessionStore& store,
                                                 bool middle_if_none = false);
 
 TruthComparison CompareWithTruth(session::SessionStore& store, const SyntheticStudy& study);
+/// The stated tolerance (mm, RMS over the items' representative frames) of a comparison row:
+/// 0.3 for skin points and the measures, 0.5 for the incisor and the lip points.
+double ComparisonTolerance(const std::string& row_name);
 
 /// Identity over every stored frame of every take (not only the representative ones): each
 /// recovered marker point (skin, references) against the generator's truth at that frame,

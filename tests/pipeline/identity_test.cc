@@ -1,7 +1,10 @@
 // The identity criterion on a whole session: the 34 items of the reference corpus,
 // synthesised as video, processed end to end with the real tracking (from each take's
 // first-frame labelling), and every stored marker point of every frame compared with the
-// generator's truth. A bead taken for another would be several millimetres off.
+// generator's truth. A bead taken for another would be several millimetres off. On the same
+// processed session (what `make demo` runs): the recovered-versus-true comparison at the
+// representative frames, every point group and measure recovered for every item (LipTop
+// where the lips are open) and within its stated tolerance.
 #include <cstdio>
 #include <filesystem>
 
@@ -37,6 +40,20 @@ TEST(Identity, NoBeadIsTakenForAnotherOverA34ItemSession) {
   // Most marker points are recovered (a point flagged missing has no 3D and is not compared).
   EXPECT_GT(id.points, 34 * 16 * 15);
   EXPECT_EQ(id.wrong, 0) << "worst: " << id.worst_where;
+  const TruthComparison cmp = CompareWithTruth(s, st);
+  EXPECT_EQ(cmp.items, 34);
+  EXPECT_EQ(cmp.rows.size(), 8u);
+  for (const auto& r : cmp.rows) {
+    std::printf("%-8s compared %4d missing %3d RMS %.3f max %.3f (tolerance %.2f)\n",
+                r.name.c_str(), r.compared, r.missing, r.rms, r.max, ComparisonTolerance(r.name));
+    EXPECT_GT(r.compared, 0) << r.name;
+    EXPECT_LE(r.rms, ComparisonTolerance(r.name)) << r.name;
+    // Skin beads on the face's outline are not measured in the profile view (docs/status.md);
+    // closed lips have no LipTop. Everything else is recovered for every item.
+    if (r.name != "skin" && r.name != "LipTop") {
+      EXPECT_EQ(r.missing, 0) << r.name;
+    }
+  }
   fs::remove_all(o.dir);
 }
 
