@@ -1,6 +1,7 @@
 pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale)
 set(capture_srcs frame_source.cc lossless_codec.cc recording.cc async_recorder.cc
-    video_file_source.cc image_sequence_source.cc pixel_convert.cc devices.cc capture_loop.cc)
+    video_file_source.cc image_sequence_source.cc pixel_convert.cc devices.cc capture_loop.cc
+    frame_prefetcher.cc)
 set(capture_private PkgConfig::FFMPEG)
 set(capture_defs)
 if(ARTIFACE_WITH_ARAVIS)

@@ -344,8 +344,13 @@ Frame RecordingReader::ReadAt(int64_t index) {
   const std::string where = Describe() + ": frame " + std::to_string(index) + " (sequence " +
                             std::to_string(e.sequence) + ")";
   buffer_.resize(e.size);
-  if (!PreadAll(fd_, buffer_.data(), e.size, e.offset))
-    throw CaptureError(where + ": read failed (" + Errno() + ")");
+  // A short read sets no errno: the file was cut short after it was indexed.
+  errno = 0;
+  if (!PreadAll(fd_, buffer_.data(), e.size, e.offset)) {
+    throw CaptureError(where + (errno != 0 ? ": read failed (" + Errno() + ")"
+                                           : ": the file ends inside this frame (cut short "
+                                             "after it was opened)"));
+  }
   if (Crc32(buffer_.data(), e.size) != e.crc)
     throw CaptureError(where + ": payload CRC mismatch (corrupt frame)");
   Frame f;

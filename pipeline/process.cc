@@ -314,6 +314,7 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
     rep.frames_with_lips += sm.lip_frames;
     rep.seconds_decoding += sm.seconds_decoding;
     rep.seconds_tracking += sm.seconds_tracking;
+    rep.seconds_waiting += sm.seconds_waiting;
   }
   rep.takes_tracked = takes_done;
   rep.frames_tracked = frames_done;

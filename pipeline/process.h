@@ -38,6 +38,8 @@ struct ProcessReport {
   int frames_tracked = 0;            ///< in this call
   int frames_with_head = 0, frames_with_jaw = 0, frames_with_lips = 0;  ///< in this call
   double seconds_decoding = 0, seconds_tracking = 0;                    ///< summed over the workers
+  /// Summed over the workers: time waiting for a decoded frame (TakeTrackingSummary).
+  double seconds_waiting = 0;
   std::vector<std::string>
       missing;                      ///< what the table lacks, e.g. "lip01..lip30: lips not tracked"
   std::vector<std::string> models;  ///< "av: built" or "ms: not built: reason"

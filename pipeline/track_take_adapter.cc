@@ -10,6 +10,7 @@
 
 #include "calib/calib_io.h"
 #include "calib/rig_io.h"
+#include "capture/frame_prefetcher.h"
 #include "capture/recording.h"
 #include "tracking/geometry.h"
 #include "tracking/layout.h"
@@ -22,6 +23,9 @@ namespace {
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 constexpr int kLipPoints = 30, kSkinPoints = 32;
+// Frames decoded ahead of the tracking: enough to ride out a slow frame of either side; each
+// one is a 1280x720 BGR image (2.8 MB).
+constexpr int kPrefetchFrames = 3;
 
 std::string Two(int i) {
   char b[16];
@@ -46,6 +50,26 @@ ResultLayout TrackedResultLayout() {
 
 TakeTrackingSummary TrackTake(
     const TakeTrackingInput& in, int batch_frames,
+    const std::function<void(std::vector<session::FrameResult>&&, bool)>& sink,
+    const JobContext& job) {
+  capture::RecordingReader reader(in.video);
+  reader.Open();
+  // One pass from the first frame to the last: the reader's cache of revisited frames would
+  // only copy every frame once more.
+  reader.set_cache_frames(0);
+  const int64_t n = reader.FrameCount();
+  // Declared after the reader: destroyed first (an exception, a cancellation), it stops and
+  // joins its thread before the reader goes.
+  capture::FramePrefetcher frames(reader, kPrefetchFrames);
+  TakeTrackingSummary sum = TrackTakeFrames(
+      in, n, [&](capture::Frame& f) { return frames.Read(f); }, batch_frames, sink, job);
+  sum.seconds_decoding = frames.seconds_reading();
+  return sum;
+}
+
+TakeTrackingSummary TrackTakeFrames(
+    const TakeTrackingInput& in, int64_t frame_count,
+    const std::function<bool(capture::Frame&)>& next_frame, int batch_frames,
     const std::function<void(std::vector<session::FrameResult>&&, bool)>& sink,
     const JobContext& job) {
   ARTIFACE_CHECK(batch_frames > 0);
@@ -96,20 +120,21 @@ TakeTrackingSummary TrackTake(
   tracking::LipResult previous_lips;
   bool have_previous_lips = false;
 
-  capture::RecordingReader reader(in.video);
-  reader.Open();
-  const auto n = reader.FrameCount();
+  const int64_t n = frame_count;
   TakeTrackingSummary sum;
   std::vector<session::FrameResult> batch;
   capture::Frame frame;
   for (int64_t f = 0; f < n; ++f) {
     job.CheckCancelled();
     const auto t0 = std::chrono::steady_clock::now();
-    frame = reader.ReadAt(f);
+    if (!next_frame(frame)) {
+      throw InputError(in.name + ": the video ends at frame " + std::to_string(f) + " of " +
+                       std::to_string(n));
+    }
     const auto t1 = std::chrono::steady_clock::now();
     const tracking::TrackedFrame tf = tracker.Track(f, frame.image);
     const auto t2 = std::chrono::steady_clock::now();
-    sum.seconds_decoding += Seconds(t0, t1);
+    sum.seconds_waiting += Seconds(t0, t1);
     sum.seconds_tracking += Seconds(t1, t2);
     ++sum.frames;
 

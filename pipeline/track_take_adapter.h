@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "capture/frame_source.h"
 #include "pipeline/assemble.h"
 #include "pipeline/job.h"
 #include "session/store.h"
@@ -41,16 +42,31 @@ struct TakeTrackingSummary {
   int head_frames = 0;  ///< frames with a head frame (points and jaw measured)
   int jaw_frames = 0;   ///< frames with JawHei and JawAdv
   int lip_frames = 0;   ///< frames with the lips measured
-  double seconds_decoding = 0, seconds_tracking = 0;
+  /// Wall-clock seconds, summed over the frames. The decoding runs on a thread of its own,
+  /// a few frames ahead of the tracking (capture/frame_prefetcher.h), so the two overlap:
+  /// `seconds_decoding` is that thread's time reading the frames, `seconds_tracking` the
+  /// calling thread's time in Tracker::Track, and `seconds_waiting` the calling thread's
+  /// time waiting for its next frame: the part of the decoding the tracking did not hide.
+  double seconds_decoding = 0, seconds_tracking = 0, seconds_waiting = 0;
 };
 
 /// Tracks the take's frames [0, frame count) in order and hands over every
 /// `batch_frames` consecutive results (and the last, shorter batch) to `sink`, from the
-/// calling thread. Throws InputError naming the file or the frame on bad input (a video
+/// calling thread. The frames are decoded ahead on a thread of their own while the calling
+/// thread tracks. Throws InputError naming the file or the frame on bad input (a video
 /// that cannot be decoded, a labelling that names an unknown marker, a calibration or rig
 /// that does not parse), Cancelled at a check point between frames.
 TakeTrackingSummary TrackTake(
     const TakeTrackingInput& input, int batch_frames,
+    const std::function<void(std::vector<session::FrameResult>&&, bool last)>& sink,
+    const JobContext& job);
+
+/// TrackTake on frames decoded by the caller (the benchmark compares the ways of decoding):
+/// `next_frame` yields the take's `frame_count` frames in order (`input.video` is not
+/// read). The time spent in it is the summary's seconds_waiting; seconds_decoding stays 0.
+TakeTrackingSummary TrackTakeFrames(
+    const TakeTrackingInput& input, std::int64_t frame_count,
+    const std::function<bool(capture::Frame&)>& next_frame, int batch_frames,
     const std::function<void(std::vector<session::FrameResult>&&, bool last)>& sink,
     const JobContext& job);
 

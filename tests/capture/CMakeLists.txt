@@ -1,6 +1,7 @@
 artiface_add_test(NAME capture/recording SRCS recording_test.cc LINK Artiface::capture)
 artiface_add_test(NAME capture/video_file SRCS video_file_test.cc LINK Artiface::capture ${OpenCV_LIBS})
 artiface_add_test(NAME capture/async_recorder SRCS async_recorder_test.cc LINK Artiface::capture)
+artiface_add_test(NAME capture/frame_prefetcher SRCS frame_prefetcher_test.cc LINK Artiface::capture)
 artiface_add_test(NAME capture/pixel_convert SRCS pixel_convert_test.cc LINK Artiface::capture ${OpenCV_LIBS})
 if(ARTIFACE_WITH_ARAVIS)
   # Each case runs in its own network namespace (a private loopback for the fake camera).

@@ -1,7 +1,8 @@
 // The end-to-end pipeline on a small synthetic study (3 items): processing, idempotent
 // re-runs, a process killed with SIGKILL and resumed (compared row by row with an
 // uninterrupted run), a reader during the writes, and the errors: missing video, changed
-// video, corrupt database, full disk. Exports on :memory:.
+// video, corrupt database, full disk. The adapter's decoding ahead against decoding in turn,
+// and a corrupt frame. Exports on :memory:.
 #include "pipeline/process.h"
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 
 #include <gtest/gtest.h>
 
+#include "capture/recording.h"
 #include "formats/csv.h"
 #include "formats/model_io.h"
 #include "formats/recipe_io.h"
@@ -370,6 +372,111 @@ TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
   // Room again: it resumes and finishes.
   ProcessSession(db.string(), Opts(2, 4, 5));
   EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 36);
+}
+
+// The adapter decodes ahead on a thread of its own (capture::FramePrefetcher): its results
+// are bitwise those of decoding each frame in turn on the tracking thread; a corrupt frame
+// fails the take at that frame with the reader's message, after the batches before it; a
+// cancellation stops it between frames.
+TEST_F(PipelineTest, TrackTakeDecodingAheadMatchesSequentialAndFailsAtACorruptFrame) {
+  const fs::path db = CopyDb("decode-ahead");
+  {
+    // Calibrate only: cancelled as soon as the tracking starts.
+    CancelToken cancel;
+    EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5),
+                                JobContext(
+                                    [&](const Progress& p) {
+                                      if (p.stage == "track") cancel.Cancel();
+                                    },
+                                    &cancel)),
+                 Cancelled);
+  }
+  session::SessionStore s(db.string());
+  const session::Take take = s.Takes().at(0);
+  TakeTrackingInput in{take.video_path,       *s.CurrentCalibration(),
+                       *s.StationFile("rig"), *s.StationFile("bead_layout"),
+                       s.TakeLabels(take.id), "take " + std::to_string(take.id)};
+  using Results = std::vector<session::FrameResult>;
+  const auto into = [](Results& out) {
+    return [&out](Results&& batch, bool) {
+      for (auto& r : batch) out.push_back(std::move(r));
+    };
+  };
+  const auto expect_same = [](const session::FrameResult& a, const session::FrameResult& b) {
+    EXPECT_EQ(a.frame_index, b.frame_index);
+    EXPECT_EQ(a.flags, b.flags) << "frame " << a.frame_index;
+    EXPECT_EQ(a.quality_json, b.quality_json) << "frame " << a.frame_index;
+    ASSERT_EQ(a.points.size(), b.points.size());
+    ASSERT_EQ(a.measures.size(), b.measures.size());
+    // Bitwise, NaN included.
+    EXPECT_EQ(std::memcmp(a.points.data(), b.points.data(), a.points.size() * sizeof(double)), 0)
+        << "frame " << a.frame_index;
+    EXPECT_EQ(std::memcmp(a.measures.data(), b.measures.data(), a.measures.size() * sizeof(double)),
+              0)
+        << "frame " << a.frame_index;
+  };
+
+  Results ahead, in_turn;
+  const TakeTrackingSummary sum = TrackTake(in, 4, into(ahead), JobContext());
+  {
+    capture::RecordingReader reader(in.video);
+    reader.Open();
+    int64_t next = 0;
+    TrackTakeFrames(
+        in, reader.FrameCount(),
+        [&](capture::Frame& f) {
+          f = reader.ReadAt(next++);
+          return true;
+        },
+        4, into(in_turn), JobContext());
+  }
+  ASSERT_EQ(ahead.size(), 12u);
+  ASSERT_EQ(in_turn.size(), ahead.size());
+  for (size_t i = 0; i < ahead.size(); ++i) expect_same(ahead[i], in_turn[i]);
+  EXPECT_EQ(sum.frames, 12);
+  EXPECT_GT(sum.head_frames, 0);
+  EXPECT_GT(sum.seconds_decoding, 0);
+  EXPECT_GT(sum.seconds_tracking, 0);
+  EXPECT_GE(sum.seconds_waiting, 0);
+
+  // Frame 7's payload damaged in a copy of the video.
+  const fs::path bad = Scratch("decode-ahead-video") / "bad.afv";
+  fs::copy_file(in.video, bad);
+  {
+    const auto log = capture::ReadFrameLog(capture::Recorder::FrameLogPath(in.video));
+    std::fstream f(bad, std::ios::in | std::ios::out | std::ios::binary);
+    f.seekp(log.at(7).byte_offset + 40 + 10);
+    f.put('\x5a');
+    f.put('\xa5');
+  }
+  TakeTrackingInput damaged = in;
+  damaged.video = bad;
+  Results before;
+  try {
+    TrackTake(damaged, 2, into(before), JobContext());
+    ADD_FAILURE() << "a corrupt frame was tracked";
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find(bad.string()), std::string::npos) << m;
+    EXPECT_NE(m.find("frame 7"), std::string::npos) << m;
+    EXPECT_NE(m.find("corrupt"), std::string::npos) << m;
+  }
+  // Batches of 2: frames 0-5 were handed over, frame 6 waited for its batch's second frame.
+  ASSERT_EQ(before.size(), 6u);
+  for (size_t i = 0; i < before.size(); ++i) expect_same(before[i], ahead[i]);
+
+  // Cancelled once the first batch is handed over: it stops at the next frame.
+  CancelToken stop;
+  Results first;
+  EXPECT_THROW(TrackTake(
+                   in, 2,
+                   [&](Results&& batch, bool last) {
+                     into(first)(std::move(batch), last);
+                     stop.Cancel();
+                   },
+                   JobContext({}, &stop)),
+               Cancelled);
+  EXPECT_EQ(first.size(), 2u);
 }
 
 // A stand-in for a complete tracking (lips included): each frame's true head-frame points
