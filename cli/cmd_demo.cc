@@ -13,6 +13,7 @@
 #include "formats/model_io.h"
 #include "formats/recipe_io.h"
 #include "formats/table_io.h"
+#include "model/group_predictor.h"
 #include "model/linear_model.h"
 #include "model/planted.h"
 #include "model/transform.h"
@@ -144,6 +145,36 @@ void VideoDemo(const std::string& out, unsigned seed, int frames_per_item, int c
       "from their truth (a wrong bead); largest error %.3f mm (%s)\n",
       id.points, id.frames, id.takes, id.wrong, id.worst_mm, id.worst_where.c_str());
 
+  // The incisor without the splint: the skin -> incisor predictor (what `artiface track
+  // --incisor-predictor` applies) fitted on the recovered table, from the skin beads recovered
+  // in every item. Its nested leave-one-out RMS (lambda chosen without the held-out item) is
+  // the held-out figure; it is against the table's incisor, the splint's measure.
+  {
+    const model::Observations table = pipeline::AssembleTable(s).obs;
+    std::vector<int> skin;
+    for (int p = 0; p < table.num_points(); ++p) {
+      if (!table.point_names[static_cast<size_t>(p)].starts_with("skin")) continue;
+      if (table.coords.middleCols(3 * p, 3).allFinite()) skin.push_back(p);
+    }
+    double splint_rms = -1;
+    for (const auto& r : cmp.rows)
+      if (r.name == "incisor") splint_rms = r.rms;
+    std::printf("\n== Incisor without the splint (skin -> incisor, ridge) ==\n");
+    try {
+      const model::GroupPredictor gp = model::FitGroupPredictor(
+          table, skin, {table.PointIndex("incisor")}, "skin", "incisor");
+      std::printf(
+          "fitted on the recovered table: %d items, %zu skin beads recovered in every item; "
+          "nested leave-one-out RMS %.3f mm per coordinate (%.3f mm in 3D) against the splint's "
+          "incisor, predicting the mean %.3f mm; the splint's incisor against the truth: %.3f mm "
+          "RMS (3D)\n",
+          gp.observations, skin.size(), gp.nested_loo_rms, gp.nested_loo_rms * std::sqrt(3.0),
+          gp.baseline_rms, splint_rms);
+    } catch (const InputError& e) {
+      std::printf("not fitted: %s\n", e.what());
+    }
+  }
+
   for (const char* name : {"av", "ms"}) {
     std::printf("\n== %s model from the video ==\n", name);
     const auto text = s.LatestModel(name);
@@ -210,8 +241,9 @@ void RegisterDemoCommand(CLI::App& app) {
                                    "Run the station on embedded synthetic data (no hardware): "
                                    "synthesise a session (calibration sequence and one "
                                    "take per item of the 34-item corpus), process it end to end, "
-                                   "print the AV and MS models and compare what was "
-                                   "recovered with the generator's truth. --planted: the models of "
+                                   "print the AV and MS models, compare what was "
+                                   "recovered with the generator's truth and fit the incisor's "
+                                   "predictor from the skin (held-out RMS). --planted: the models of "
                                    "a planted synthetic table instead");
   c->add_option("--out", *out, "Folder for the session, table, models and report")
       ->capture_default_str();

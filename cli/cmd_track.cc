@@ -4,6 +4,7 @@
 // take was tracked.
 #include <cstdio>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <CLI/CLI.hpp>
@@ -11,10 +12,13 @@
 #include "calib/calib_io.h"
 #include "calib/rig_io.h"
 #include "calib/view_camera.h"
+#include "capture/frame_prefetcher.h"
 #include "capture/recording.h"
 #include "capture/video_file_source.h"
 #include "cli/commands.h"
+#include "formats/model_io.h"
 #include "synth/ground_truth.h"
+#include "tracking/incisor_prediction.h"
 #include "tracking/layout.h"
 #include "tracking/track_take.h"
 #include "util/atomic_file.h"
@@ -25,13 +29,18 @@ namespace {
 
 struct TrackArgs {
   std::string rig, calib, layout, video, labels, out;
+  std::string incisor_predictor;  // empty: the incisor only where the splint gives it
   bool quiet = false;
 };
 
 std::unique_ptr<capture::SeekableFrameSource> OpenVideo(const std::string& path) {
   std::unique_ptr<capture::SeekableFrameSource> src;
   if (path.ends_with(".afv")) {
-    src = std::make_unique<capture::RecordingReader>(path);
+    auto recording = std::make_unique<capture::RecordingReader>(path);
+    // One pass from the first frame to the last: caching revisited frames would only copy
+    // every frame once more.
+    recording->set_cache_frames(0);
+    src = std::move(recording);
   } else {
     src = std::make_unique<capture::VideoFileSource>(path);
   }
@@ -57,6 +66,14 @@ void RunTrack(const TrackArgs& a) {
   const tracking::TrackingLayout layout = tracking::ReadTrackingLayout(a.layout);
   tracking::TrackTakeOptions options;
   options.initial_images = tracking::ParseMarkerLabels(ReadFile(a.labels), layout, a.labels);
+  // Read and checked against the layout before the take is tracked, so that a wrong file is
+  // refused at once.
+  std::optional<tracking::IncisorPredictor> incisor_predictor;
+  if (!a.incisor_predictor.empty()) {
+    const formats::GroupPredictorFile file = formats::LoadGroupPredictor(a.incisor_predictor);
+    incisor_predictor = tracking::BindIncisorPredictor(file.predictor, file.point_names, layout,
+                                                       a.incisor_predictor);
+  }
   auto src = OpenVideo(a.video);
   const calib::Intrinsics& k = cameras[0].intrinsics;
   if (src->width() != k.width_px || src->height() != k.height_px) {
@@ -67,8 +84,12 @@ void RunTrack(const TrackArgs& a) {
   const int64_t total = src->FrameCount();
   int64_t index = 0;
   capture::Frame f;
+  // The next frames are decoded on a thread of their own while this one tracks; an error of
+  // the video comes out at its frame. Declared after `src`, so destroyed (its thread joined)
+  // before it.
+  capture::FramePrefetcher frames(*src);
   const tracking::FrameReader reader = [&](int64_t& frame, cv::Mat& bgr) {
-    if (!src->Read(f)) return false;
+    if (!frames.Read(f)) return false;
     if (f.format != capture::PixelFormat::kBgr24) {
       throw InputError(a.video + ": frame " + std::to_string(index) + " is not BGR");
     }
@@ -76,7 +97,7 @@ void RunTrack(const TrackArgs& a) {
     bgr = f.image;
     return true;
   };
-  const auto records = tracking::TrackTake(
+  auto records = tracking::TrackTake(
       reader, cameras, {RegionRect(rig.rig.front), RegionRect(rig.rig.profile)}, layout, options,
       [&](int64_t done) {
         if (!a.quiet && (done % 50 == 0 || done == total))
@@ -84,14 +105,20 @@ void RunTrack(const TrackArgs& a) {
                        static_cast<long long>(total));
       });
   if (!a.quiet) std::fprintf(stderr, "\n");
+  int predicted = 0;
+  if (incisor_predictor) {
+    for (auto& r : records) predicted += tracking::FillPredictedIncisor(*incisor_predictor, r);
+  }
   WriteFileAtomically(a.out, tracking::FrameRecordsToCsv(layout, records));
   int head = 0, jaw = 0;
   for (const auto& r : records) {
     head += r.quality.head_valid;
     jaw += r.quality.jaw_valid;
   }
-  std::printf("%zu frames tracked: %d with a head frame, %d with the jaw; wrote %s\n",
-              records.size(), head, jaw, a.out.c_str());
+  std::printf("%zu frames tracked: %d with a head frame, %d with the jaw", records.size(), head,
+              jaw);
+  if (incisor_predictor) std::printf(", %d with the incisor predicted from the skin", predicted);
+  std::printf("; wrote %s\n", a.out.c_str());
 }
 
 }  // namespace
@@ -115,6 +142,12 @@ void RegisterTrackCommand(CLI::App& app) {
                 "(view: front or profile), e.g. from clicks")
       ->required();
   c->add_option("--out", a->out, "CSV file to write (one row per frame)")->required();
+  c->add_option("--incisor-predictor", a->incisor_predictor,
+                "group predictor file (JSON, `artiface model predict-group --from skin --to "
+                "incisor --out P.json` on a session recorded with the splint): on frames with a "
+                "head frame but no jaw pose and every input bead measured, the incisor, JawHei "
+                "and JawAdv are predicted from the skin beads (incisor_source: predicted)")
+      ->check(CLI::ExistingFile);
   c->add_flag("--quiet", a->quiet, "no progress on standard error");
   c->callback([a] { RunTrack(*a); });
 }

@@ -246,7 +246,16 @@ std::string FormatGroupPredictor(const model::GroupPredictor& gp, const std::vec
 }
 
 model::GroupPredictor ParseGroupPredictor(const std::string& text, const std::string& source) {
-  model::GroupPredictor gp;
+  return ParseGroupPredictorFile(text, source).predictor;
+}
+
+GroupPredictorFile LoadGroupPredictor(const std::filesystem::path& path) {
+  return ParseGroupPredictorFile(ReadFile(path), path.string());
+}
+
+GroupPredictorFile ParseGroupPredictorFile(const std::string& text, const std::string& source) {
+  GroupPredictorFile file;
+  model::GroupPredictor& gp = file.predictor;
   try {
     json j = json::parse(text);
     if (j.value("format", "") != "artiface-group-predictor")
@@ -264,10 +273,11 @@ model::GroupPredictor ParseGroupPredictor(const std::string& text, const std::st
     gp.nested_loo_rms = j.at("nested_loo_rms");
     gp.baseline_rms = j.at("baseline_rms");
     gp.observations = j.at("observations");
+    if (j.contains("points")) file.point_names = j.at("points").get<std::vector<std::string>>();
   } catch (const std::exception& e) {
     throw InputError(source + ": " + e.what());
   }
-  return gp;
+  return file;
 }
 
 }  // namespace artiface::formats

@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "model/group_predictor.h"
 #include "model/linear_model.h"
@@ -22,5 +23,14 @@ model::LinearModel ParseModel(const std::string& text, const std::string& source
 std::string FormatGroupPredictor(const model::GroupPredictor& gp,
                                  const std::vector<std::string>& point_names);
 model::GroupPredictor ParseGroupPredictor(const std::string& text, const std::string& source);
+/// A group predictor with the point names of the table it was fitted on (`points`): its
+/// coordinates index that table, axis a of point p being coordinate dim * p + a.
+struct GroupPredictorFile {
+  model::GroupPredictor predictor;
+  std::vector<std::string> point_names;  ///< empty if the file lists none
+};
+GroupPredictorFile ParseGroupPredictorFile(const std::string& text, const std::string& source);
+/// Reads a group predictor file. Throws InputError naming the file and the field at fault.
+GroupPredictorFile LoadGroupPredictor(const std::filesystem::path& path);
 
 }  // namespace artiface::formats

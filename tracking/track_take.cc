@@ -59,8 +59,21 @@ FrameRecord MakeFrameRecord(const TrackedFrame& t) {
     r.incisor_head_mm = t.geometry.incisor_head_mm;
     r.jaw_hei_mm = t.geometry.jaw_hei_mm;
     r.jaw_adv_mm = t.geometry.jaw_adv_mm;
+    r.incisor_source = IncisorSource::kSplint;
   }
   return r;
+}
+
+const char* IncisorSourceName(IncisorSource source) {
+  switch (source) {
+    case IncisorSource::kNone:
+      return "";
+    case IncisorSource::kSplint:
+      return "splint";
+    case IncisorSource::kPredicted:
+      return "predicted";
+  }
+  return "";
 }
 
 std::vector<FrameRecord> TrackTake(const FrameReader& next_frame,
@@ -119,7 +132,7 @@ std::string FrameRecordsToCsv(const TrackingLayout& layout,
   std::string s =
       "frame,head_valid,jaw_valid,missing,ambiguous,inconsistent,triangulation_rms_px,"
       "triangulation_max_px,head_fit_rms_mm,jaw_fit_rms_mm,incisor_x_mm,incisor_y_mm,"
-      "incisor_z_mm,JawHei,JawAdv,ProTop,LipHei,LipTop,LipWid,lips_flag";
+      "incisor_z_mm,JawHei,JawAdv,incisor_source,ProTop,LipHei,LipTop,LipWid,lips_flag";
   for (const MarkerSpec& m : layout.markers) {
     for (const char* c : {"_x_mm", "_y_mm", "_z_mm", "_residual_px", "_flag"})
       s += "," + m.name + c;
@@ -145,6 +158,8 @@ std::string FrameRecordsToCsv(const TrackingLayout& layout,
     for (int k = 0; k < 3; ++k) AppendNumber(s, r.incisor_head_mm[k], 4);
     AppendNumber(s, r.jaw_hei_mm, 4);
     AppendNumber(s, r.jaw_adv_mm, 4);
+    s += ',';
+    s += IncisorSourceName(r.incisor_source);
     LipRecord untracked;
     untracked.flag = "not_tracked";
     const LipRecord& lips = r.lips ? *r.lips : untracked;

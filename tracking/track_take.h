@@ -45,11 +45,21 @@ struct MarkerRecord {
   std::string flag;
 };
 
+/// Where a frame's incisor (and so JawHei and JawAdv) comes from.
+enum class IncisorSource {
+  kNone = 0,   ///< not known in this frame
+  kSplint,     ///< measured: the splint's pose (tracking/geometry.h)
+  kPredicted,  ///< predicted from the skin beads (tracking/incisor_prediction.h)
+};
+/// "", "splint" or "predicted" (the CSV's `incisor_source`).
+const char* IncisorSourceName(IncisorSource source);
+
 struct FrameRecord {
   int64_t frame = 0;
   std::vector<MarkerRecord> markers;  // as the layout's markers
   Eigen::Vector3d incisor_head_mm = Eigen::Vector3d::Constant(kNaN);
   double jaw_hei_mm = kNaN, jaw_adv_mm = kNaN;
+  IncisorSource incisor_source = IncisorSource::kNone;
   std::optional<LipRecord> lips;  // empty until the lip tracking fills it
   FrameQuality quality;
 };

@@ -1,7 +1,9 @@
 // `artiface track` end to end on a short synthetic take: the CSV's shape, the jaw measures
-// against the synthetic truth, and bad input (a label naming no marker) refused with nothing
-// written.
+// against the synthetic truth, the incisor predicted from the skin where the splint is not
+// seen (--incisor-predictor), and bad input (a label naming no marker, a predictor from
+// points that are not markers) refused with nothing written.
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <sstream>
 #include <string>
@@ -84,10 +86,11 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
   const auto rows = ReadCsv(out);
   ASSERT_EQ(rows.size(), static_cast<size_t>(kFrames + 1));
   const auto& h = rows[0];
-  // 20 frame columns, 5 per marker (38 markers), 3 per lip control point (30).
-  EXPECT_EQ(h.size(), 20u + 5 * 38 + 3 * 30);
+  // 21 frame columns, 5 per marker (38 markers), 3 per lip control point (30).
+  EXPECT_EQ(h.size(), 21u + 5 * 38 + 3 * 30);
   const int c_head = Column(h, "head_valid"), c_hei = Column(h, "JawHei"),
-            c_adv = Column(h, "JawAdv"), c_lips = Column(h, "lips_flag");
+            c_adv = Column(h, "JawAdv"), c_lips = Column(h, "lips_flag"),
+            c_source = Column(h, "incisor_source"), c_jaw = Column(h, "jaw_valid");
   const int c_ref1 = Column(h, "ref1_flag");
   const auto truth = ReadCsv(take / "truth_frames.csv");
   ASSERT_EQ(truth.size(), rows.size());
@@ -122,6 +125,10 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
       s_lip[m] += e * e;
       ++n_lip[m];
     }
+    // Without --incisor-predictor the incisor comes from the splint or not at all.
+    EXPECT_EQ(r[static_cast<size_t>(c_source)],
+              r[static_cast<size_t>(c_jaw)] == "1" ? "splint" : "")
+        << "frame " << f - 1;
     if (r[static_cast<size_t>(c_hei)].empty()) continue;
     ++jaw;
     s_hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
@@ -149,6 +156,117 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
     if (n_lip[m] > 0) {
       EXPECT_LT(std::sqrt(s_lip[m] / n_lip[m]), 0.5) << kLipMeasures[m];
     }
+  }
+
+  // --incisor-predictor: a predictor of the incisor from the skin beads, fitted on the true
+  // table of another splint session (other items and seed), fills the frames without the jaw
+  // pose, marked "predicted"; the frames with it keep the splint's incisor. Its inputs are the
+  // skin beads this take measures in every frame (a bead never measured would leave nothing
+  // to predict from).
+  {
+    std::vector<std::string> measured;
+    for (int b = 1; b <= 32; ++b) {
+      char name[16];
+      std::snprintf(name, sizeof name, "skin%02d", b);
+      const auto c = static_cast<size_t>(Column(h, std::string(name) + "_x_mm"));
+      bool all = true;
+      for (int f = 1; f <= kFrames; ++f) all = all && !rows[static_cast<size_t>(f)][c].empty();
+      if (all) measured.emplace_back(name);
+    }
+    ASSERT_GE(measured.size(), 8u);
+    const fs::path train = dir / "train";
+    RunResult ts = RunArtiface("synth session --out " + train.string() +
+                                   " --items a,i,u,E,O,y,apa,iki,uSu,ala,ata,upu "
+                                   "--frames-per-item 6 --seed 3 --width 320 --height 180 --quiet",
+                               dir);
+    ASSERT_EQ(ts.exit_code, 0) << ts.err;
+    // Its table: the incisor, lip01 and the measured beads of every frame, head frame.
+    std::vector<std::string> table_points{"incisor", "lip01"};
+    table_points.insert(table_points.end(), measured.begin(), measured.end());
+    const auto tp = ReadCsv(train / "truth_points.csv");
+    const auto t_frame = static_cast<size_t>(Column(tp[0], "frame")),
+               t_name = static_cast<size_t>(Column(tp[0], "name")),
+               t_x = static_cast<size_t>(Column(tp[0], "x_head_mm"));
+    std::map<std::string, std::map<std::string, std::string>> cells;  // frame, point: x,y,z
+    for (size_t r = 1; r < tp.size(); ++r)
+      cells[tp[r][t_frame]][tp[r][t_name]] =
+          tp[r][t_x] + "," + tp[r][t_x + 1] + "," + tp[r][t_x + 2];
+    std::string table = "id";
+    for (const std::string& p : table_points) table += "," + p + "_x," + p + "_y," + p + "_z";
+    table += "\n";
+    for (const auto& [frame, at] : cells) {
+      table += "f" + frame;
+      for (const std::string& p : table_points) table += "," + at.at(p);
+      table += "\n";
+    }
+    { std::ofstream(dir / "table.csv") << table; }
+    const fs::path predictor = dir / "incisor-from-skin.json";
+    RunResult fit = RunArtiface("model predict-group --data " + (dir / "table.csv").string() +
+                                    " --from skin --to incisor --out " + predictor.string(),
+                                dir);
+    ASSERT_EQ(fit.exit_code, 0) << fit.err;
+    const fs::path out2 = dir / "frames-predicted.csv";
+    RunResult pred = RunArtiface(common + " --labels " + (dir / "labels.csv").string() +
+                                     " --incisor-predictor " + predictor.string() + " --out " +
+                                     out2.string(),
+                                 dir);
+    ASSERT_EQ(pred.exit_code, 0) << pred.err;
+    EXPECT_THAT(pred.out, HasSubstr("with the incisor predicted from the skin"));
+    const auto rows2 = ReadCsv(out2);
+    ASSERT_EQ(rows2.size(), rows.size());
+    ASSERT_EQ(rows2[0], h);
+    const auto c_ix = static_cast<size_t>(Column(h, "incisor_x_mm")),
+               c_iz = static_cast<size_t>(Column(h, "incisor_z_mm"));
+    int predicted = 0, splint = 0;
+    double s_pred = 0;
+    for (int f = 1; f <= kFrames; ++f) {
+      const auto& r = rows2[static_cast<size_t>(f)];
+      const auto& t = truth[static_cast<size_t>(f)];
+      const std::string& source = r[static_cast<size_t>(c_source)];
+      if (r[static_cast<size_t>(c_jaw)] == "1") {
+        EXPECT_EQ(source, "splint") << "frame " << f - 1;
+        ++splint;
+        continue;
+      }
+      EXPECT_EQ(source, "predicted") << "frame " << f - 1;
+      if (source != "predicted") continue;
+      ++predicted;
+      EXPECT_EQ(r[static_cast<size_t>(c_hei)], r[c_iz]);
+      EXPECT_EQ(r[static_cast<size_t>(c_adv)], r[c_ix]);
+      for (int c : {c_hei, c_adv}) {
+        const int tc = c == c_hei ? t_hei : t_adv;
+        s_pred += std::pow(std::stod(r[static_cast<size_t>(c)]) -
+                               std::stod(t[static_cast<size_t>(tc)]),
+                           2);
+      }
+    }
+    EXPECT_EQ(splint, jaw);
+    EXPECT_EQ(predicted, kFrames - jaw);
+    // Within a gross bound of the truth (a wrong column, axis or frame is off by several mm):
+    // these are the take's fastest frames, tracked without the lamps, and a predictor fitted
+    // on a noise-free table amplifies the beads' errors (about 0.7 mm here); the accuracy
+    // figure is tracking/incisor_prediction's.
+    if (predicted > 0) {
+      const double rms = std::sqrt(s_pred / (2 * predicted));
+      std::printf("predicted JawHei and JawAdv on %d frames: RMS %.3f mm\n", predicted, rms);
+      EXPECT_LT(rms, 2.0);
+    }
+
+    // A predictor whose input is not a marker (the lips) is refused before tracking.
+    const fs::path lips_predictor = dir / "incisor-from-lips.json";
+    fit = RunArtiface("model predict-group --data " + (dir / "table.csv").string() +
+                          " --from lips --to incisor --out " + lips_predictor.string(),
+                      dir);
+    ASSERT_EQ(fit.exit_code, 0) << fit.err;
+    const fs::path out3 = dir / "frames-lips.csv";
+    RunResult refused = RunArtiface(common + " --labels " + (dir / "labels.csv").string() +
+                                        " --incisor-predictor " + lips_predictor.string() +
+                                        " --out " + out3.string(),
+                                    dir);
+    EXPECT_EQ(refused.exit_code, 2);
+    EXPECT_THAT(refused.err, HasSubstr("incisor-from-lips.json"));
+    EXPECT_THAT(refused.err, HasSubstr("'lip01' is not a marker of the bead layout"));
+    EXPECT_FALSE(fs::exists(out3));
   }
 
   // Bad input: a label naming a marker the layout does not have.
