@@ -216,6 +216,7 @@ TakeTrackingSummary TrackTakeFrames(
                          {"rms_triangulation_residual_px", num(q.rms_triangulation_residual_px)},
                          {"max_triangulation_residual_px", num(q.max_triangulation_residual_px)},
                          {"head_fit_rms_mm", num(q.head_fit_rms_mm)},
+                         {"head_references", q.head_references},
                          {"jaw_fit_rms_mm", num(q.jaw_fit_rms_mm)},
                          {"head_valid", q.head_valid},
                          {"jaw_valid", q.jaw_valid},

@@ -452,6 +452,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
     if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
   }
+  out.ring_noise_grey = chroma_scale;
 
   auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
     double s = 0;
@@ -649,21 +650,32 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   } else {
     gauss_newton(std::integral_constant<int, 4>{});
   }
+  // The residual bound: a fraction of the background's chroma, or a multiple of the view's
+  // noise (the band's residuals cannot be smaller than the image noise, which on a faint
+  // background is more than that fraction of it). Not the ring's own spread: on the face's
+  // outline half the ring is the background behind it, and that spread is large. Only where
+  // the ring itself looks like the view's noise: a ring over two surfaces (the outline, the
+  // edge of an occluder) does not show that the background is faint, and is held to the
+  // fraction.
+  // (Not before a refinement by the shading with a known lamp: that fit has no such bound of
+  // its own, and on the face's outline it then takes beads the fraction would refuse.)
+  const bool ring_is_noise = !prior.light_in_view &&
+                             chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
+  const bool rms_ok = rms <= opt.max_rms_residual ||
+                      (ring_is_noise && rms * std::max(1.0, out.contrast_grey) <=
+                                            opt.max_rms_noise_ratio * opt.image_noise_grey);
   out.centre_px = c + Eigen::Vector2d(window.x, window.y);
   out.radius_px = r;
   out.rms_residual = rms;
-  ok = ok && inlier_fraction >= 0.6;
-  const bool outline_ok = ok && r >= opt.min_radius_ratio * r0 && r <= opt.max_radius_ratio * r0 &&
-                          rms <= opt.max_rms_residual;
+  const bool outline_ok = ok && inlier_fraction >= 0.6 && r >= opt.min_radius_ratio * r0 &&
+                          r <= opt.max_radius_ratio * r0 && rms_ok;
   // With a known lamp, the shading refines the outline's centre (far more contrast in
   // brightness than in chroma on white beads), started from it. (Not from a coarse start:
   // the shaded fit has local minima, e.g. a disc centred on the highlight.)
   if (prior.light_in_view && outline_ok) {
     if (auto b = known_light_fit(c)) return *b;
   }
-  if (!ok || r < opt.min_radius_ratio * r0 || r > opt.max_radius_ratio * r0 ||
-      rms > opt.max_rms_residual ||
-      (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
+  if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
     out.status = BeadStatus::kBadFit;
     return out;
   }

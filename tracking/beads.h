@@ -41,8 +41,16 @@ struct BeadDetectorOptions {
   int sphere_iterations = 8;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
-  /// Maximum RMS residual of the fit, as a fraction of the background level.
+  /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
+  /// background is faint against the image noise (small beads, a view lit from behind) and
+  /// the view's noise is known (`image_noise_grey`, chroma grey levels; 0: unknown), up to
+  /// `max_rms_noise_ratio` times that noise.
   double max_rms_residual = 0.2;
+  /// (That bound holds only where the ring around the bead is as smooth as the view's noise,
+  /// within `max_ring_noise_ratio` of it.)
+  double max_rms_noise_ratio = 1.5;
+  double max_ring_noise_ratio = 1.4;
+  double image_noise_grey = 0;
   int gauss_newton_iterations = 6;
   /// Coloured beads (not white): model the highlight, which has the light's colour and so
   /// shows in the chroma channel, as a blurred spot of this spread (px) inside the disc.
@@ -86,6 +94,7 @@ struct BeadMeasurement {
   double radius_px = 0;
   double contrast_grey = 0;      // background chroma magnitude around the bead
   double rms_residual = 0;       // of the fit, as a fraction of the contrast
+  double ring_noise_grey = 0;    // the chroma's spread about the background model on the ring
   bool used_brightness = false;  // fitted as a shaded sphere (too little chroma around it)
   bool found() const { return status == BeadStatus::kFound; }
 };

@@ -49,25 +49,29 @@ RigidFit FitRigid(const std::vector<Eigen::Vector3d>& from,
 
 namespace {
 
-// The jaw pose when only two splint markers are triangulated: they fix it but for a rotation
-// about the line through them, which the images of the others, seen in one view only, fix in
-// turn (each gives two equations). The rotation angle minimising their reprojection error:
-// a 0.5 deg grid over the turn, then five rounds of grids ten times finer each. Nothing if the two
-// markers' distance differs from the layout's by more than max_length_error_mm (one of them
-// is another bead), if no other splint image is there, or if the images' RMS reprojection
-// error exceeds options.max_residual_px, or if the pose is turned more than
-// options.max_jaw_rotation_deg from the rest. Returns head_from_splint and the length
-// mismatch (mm) as the fit's residual.
-std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
+// A rigid pose (parent_from_layout) when only two markers of a group are triangulated: they
+// fix it but for a rotation about the line through them, which the images of the group's
+// others, seen in one view only, fix in turn (each gives two equations). `parent_mm` holds
+// the triangulated markers' positions in the parent frame, whose world pose is
+// `world_from_parent`. The rotation angle minimising the reprojection error: a 0.5 deg grid
+// over the turn, then five rounds of grids ten times finer each. Nothing if the two markers'
+// distance differs from the layout's by more than max_length_error_mm (one of them is another
+// bead), if no other image of the group is there, if the images' RMS reprojection error
+// exceeds max_residual_px, or if the pose is turned more than max_rotation_rad from
+// `reference_rotation`. Returns the pose and half the length mismatch (mm) as the fit's
+// residual.
+std::optional<std::pair<calib::Rigid3, double>> PoseFromTwoPointsAndRays(
     const std::array<calib::ViewCamera, 2>& cameras, const TrackingLayout& layout,
-    const std::vector<MarkerImages>& images, const FrameGeometry& g,
-    const GeometryOptions& options) {
+    MarkerKind kind, const std::vector<MarkerImages>& images,
+    const std::vector<std::optional<Eigen::Vector3d>>& parent_mm,
+    const calib::Rigid3& world_from_parent, const Eigen::Matrix3d& reference_rotation,
+    double max_rotation_rad, double max_residual_px) {
   constexpr double kMaxLengthErrorMm = 0.5;
   std::vector<int> both;
   std::vector<std::pair<int, int>> single;  // (marker, view)
-  for (int i : layout.IndicesOf(MarkerKind::kSplint)) {
+  for (int i : layout.IndicesOf(kind)) {
     const size_t k = static_cast<size_t>(i);
-    if (g.markers[k].valid) {
+    if (parent_mm[k]) {
       both.push_back(i);
     } else {
       for (int v = 0; v < 2; ++v)
@@ -77,8 +81,8 @@ std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
   if (both.size() != 2 || single.empty()) return std::nullopt;
   const Eigen::Vector3d a = layout.markers[static_cast<size_t>(both[0])].rest_mm,
                         b = layout.markers[static_cast<size_t>(both[1])].rest_mm;
-  const Eigen::Vector3d A = g.markers[static_cast<size_t>(both[0])].head_mm,
-                        B = g.markers[static_cast<size_t>(both[1])].head_mm;
+  const Eigen::Vector3d A = *parent_mm[static_cast<size_t>(both[0])],
+                        B = *parent_mm[static_cast<size_t>(both[1])];
   const double length_error = std::abs((B - A).norm() - (b - a).norm());
   if (length_error > kMaxLengthErrorMm || (b - a).norm() < 1e-6) return std::nullopt;
   const Eigen::Vector3d axis = (B - A).normalized();
@@ -91,11 +95,11 @@ std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
     return t;
   };
   auto cost = [&](double theta) {
-    const calib::Rigid3 h_s = pose(theta);
+    const calib::Rigid3 p_l = pose(theta);
     double ss = 0;
     for (const auto& [i, v] : single) {
       const Eigen::Vector3d w =
-          g.world_from_head * (h_s * layout.markers[static_cast<size_t>(i)].rest_mm);
+          world_from_parent * (p_l * layout.markers[static_cast<size_t>(i)].rest_mm);
       const auto px = cameras[static_cast<size_t>(v)].Project(w);
       if (!px) return std::numeric_limits<double>::infinity();
       ss += (*px - *images[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)]).squaredNorm();
@@ -136,16 +140,15 @@ std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
     }
     step /= 10;
   }
-  if (!(std::sqrt(best_cost / static_cast<double>(single.size())) <= options.max_residual_px))
+  if (!(std::sqrt(best_cost / static_cast<double>(single.size())) <= max_residual_px))
     return std::nullopt;
   // One image gives one equation more than the angle needs: a weak check. A wrong image
-  // (another bead's) can still lie near the circle's projection, at a pose the jaw does not
-  // take: turned more than max_jaw_rotation_deg from the splint frame's rest orientation (the
-  // head's axes, docs/geometry.md).
-  const calib::Rigid3 h_s = pose(best);
-  if (Eigen::AngleAxisd(h_s.rotation).angle() > options.max_jaw_rotation_deg * M_PI / 180)
+  // (another bead's) can still lie near the circle's projection, at a pose the group does not
+  // take: turned more than max_rotation_rad from the reference.
+  const calib::Rigid3 p_l = pose(best);
+  if (Eigen::AngleAxisd(p_l.rotation * reference_rotation.transpose()).angle() > max_rotation_rad)
     return std::nullopt;
-  return std::make_pair(h_s, 0.5 * length_error);
+  return std::make_pair(p_l, 0.5 * length_error);
 }
 
 }  // namespace
@@ -153,7 +156,8 @@ std::optional<std::pair<calib::Rigid3, double>> JawFromTwoPointsAndRays(
 FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
                                    const TrackingLayout& layout,
                                    const std::vector<MarkerImages>& images,
-                                   const GeometryOptions& options) {
+                                   const GeometryOptions& options,
+                                   const calib::Rigid3* expected_world_from_head) {
   ARTIFACE_CHECK(images.size() == layout.markers.size());
   FrameGeometry g;
   g.markers.resize(layout.markers.size());
@@ -177,10 +181,29 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
     world_pts.push_back(g.markers[static_cast<size_t>(i)].world_mm);
   }
   const RigidFit head = FitRigid(head_pts, world_pts);
-  if (!head.valid) return g;
-  g.head_valid = true;
-  g.world_from_head = head.to_from_from;
-  g.head_fit_rms_mm = head.rms_residual_mm;
+  if (head.valid) {
+    g.head_valid = true;
+    g.world_from_head = head.to_from_from;
+    g.head_fit_rms_mm = head.rms_residual_mm;
+    g.head_references = static_cast<int>(head_pts.size());
+  } else if (expected_world_from_head) {
+    // Two references triangulated, the third seen in one view: the head pose from their rays,
+    // within max_head_turn_deg of the expected pose.
+    std::vector<std::optional<Eigen::Vector3d>> world(g.markers.size());
+    for (size_t i = 0; i < g.markers.size(); ++i)
+      if (g.markers[i].valid) world[i] = g.markers[i].world_mm;
+    const auto two = PoseFromTwoPointsAndRays(
+        cameras, layout, MarkerKind::kReference, images, world, calib::Rigid3{},
+        expected_world_from_head->rotation, options.max_head_turn_deg * M_PI / 180,
+        options.max_residual_px);
+    if (!two) return g;
+    g.head_valid = true;
+    g.world_from_head = two->first;
+    g.head_fit_rms_mm = two->second;
+    g.head_references = 2;
+  } else {
+    return g;
+  }
   const calib::Rigid3 head_from_world = g.world_from_head.Inverse();
   for (MarkerPoint& p : g.markers)
     if (p.valid) p.head_mm = head_from_world * p.world_mm;
@@ -196,7 +219,15 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
   if (jaw.valid) {
     g.head_from_splint = jaw.to_from_from;
     g.jaw_fit_rms_mm = jaw.rms_residual_mm;
-  } else if (const auto two = JawFromTwoPointsAndRays(cameras, layout, images, g, options)) {
+  } else if (const auto two = [&] {
+               std::vector<std::optional<Eigen::Vector3d>> head_mm(g.markers.size());
+               for (size_t i = 0; i < g.markers.size(); ++i)
+                 if (g.markers[i].valid) head_mm[i] = g.markers[i].head_mm;
+               return PoseFromTwoPointsAndRays(
+                   cameras, layout, MarkerKind::kSplint, images, head_mm, g.world_from_head,
+                   Eigen::Matrix3d::Identity(), options.max_jaw_rotation_deg * M_PI / 180,
+                   options.max_residual_px);
+             }()) {
     g.head_from_splint = two->first;
     g.jaw_fit_rms_mm = two->second;
   } else {

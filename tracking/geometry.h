@@ -47,6 +47,7 @@ struct FrameGeometry {
   bool head_valid = false;
   calib::Rigid3 world_from_head;
   double head_fit_rms_mm = kNaN;
+  int head_references = 0;  // triangulated references the head pose rests on (2: and a ray)
   bool jaw_valid = false;
   calib::Rigid3 head_from_splint;
   double jaw_fit_rms_mm = kNaN;
@@ -61,14 +62,21 @@ struct GeometryOptions {
   /// pose is found from their rays; a pose turned more than this from the splint frame's
   /// rest orientation is taken for a wrong image and dropped.
   double max_jaw_rotation_deg = 30.0;
+  /// With two references triangulated and the third seen in one view only, the head pose is
+  /// found from their rays (given the expected pose, e.g. the previous frame's); a pose turned
+  /// more than this from the expected one is taken for a wrong image and dropped.
+  double max_head_turn_deg = 10.0;
 };
 
 /// Triangulates the markers (`images` indexed like `layout.markers`), fits the head frame
-/// from the references and the splint pose (from three or more triangulated splint markers;
-/// or from two and the others' images in one view), and gives the incisor and JawHei/JawAdv.
+/// from the references (three or more triangulated; or, given `expected_world_from_head`,
+/// two and the third's image in one view) and the splint pose (from three or more
+/// triangulated splint markers; or from two and the others' images in one view), and gives
+/// the incisor and JawHei/JawAdv.
 FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
                                    const TrackingLayout& layout,
                                    const std::vector<MarkerImages>& images,
-                                   const GeometryOptions& options = {});
+                                   const GeometryOptions& options = {},
+                                   const calib::Rigid3* expected_world_from_head = nullptr);
 
 }  // namespace artiface::tracking

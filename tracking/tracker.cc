@@ -30,6 +30,43 @@ Tracker::Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 
       tracks_(layout_.markers.size()),
       world_from_head_(initial_world_from_head) {
   light_ = options_.light_in_view;
+  // The markers whose images overlap at rest, per view.
+  for (size_t v = 0; v < 2; ++v) {
+    overlap_at_rest_[v].assign(layout_.markers.size(), 0);
+    std::vector<std::optional<Eigen::Vector2d>> px(layout_.markers.size());
+    std::vector<double> radius(layout_.markers.size(), 0);
+    for (size_t i = 0; i < layout_.markers.size(); ++i) {
+      const MarkerSpec& m = layout_.markers[i];
+      const Eigen::Vector3d head = m.kind == MarkerKind::kSplint
+                                       ? Eigen::Vector3d(m.rest_mm + layout_.incisor_rest_head_mm)
+                                       : m.rest_mm;
+      const Eigen::Vector3d world = world_from_head_ * head;
+      px[i] = cameras_[v].Project(world);
+      radius[i] = ExpectedRadiusPx(v, world);
+    }
+    for (size_t i = 0; i < px.size(); ++i)
+      for (size_t j = i + 1; j < px.size(); ++j) {
+        if (!px[i] || !px[j]) continue;
+        const double reach = radius[i] + radius[j] + options_.overlap_margin_px;
+        if ((*px[i] - *px[j]).squaredNorm() < reach * reach)
+          overlap_at_rest_[v][i] = overlap_at_rest_[v][j] = 1;
+      }
+  }
+  // Each skin marker's nearest skin markers at rest (references and splint markers move
+  // otherwise): its anchors while it is lost.
+  constexpr size_t kNeighbours = 4;
+  neighbours_.resize(layout_.markers.size());
+  for (size_t i = 0; i < layout_.markers.size(); ++i) {
+    if (layout_.markers[i].kind != MarkerKind::kSkin) continue;
+    std::vector<std::pair<double, size_t>> by_distance;
+    for (size_t j = 0; j < layout_.markers.size(); ++j)
+      if (j != i && layout_.markers[j].kind == MarkerKind::kSkin)
+        by_distance.emplace_back((layout_.markers[j].rest_mm - layout_.markers[i].rest_mm).norm(),
+                                 j);
+    std::sort(by_distance.begin(), by_distance.end());
+    for (size_t k = 0; k < std::min(kNeighbours, by_distance.size()); ++k)
+      neighbours_[i].push_back(by_distance[k].second);
+  }
 }
 
 void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
@@ -108,6 +145,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       ViewTrack& vt = t.views[static_cast<size_t>(v)];
       BeadPrior prior;
       BeadDetectorOptions bead_options = options_.bead;
+      bead_options.image_noise_grey = noise_grey_[static_cast<size_t>(v)];
       // The last measured radius, held within 0.8-1.25 of the one expected from the bead's
       // diameter and predicted depth: each measure may be a little small (accepted down to
       // min_radius_ratio of its prior), and taken as the next prior it would ratchet down.
@@ -125,7 +163,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         // Missed recently (hidden, or a labelling click): search around the last sighting,
         // wider with every missed frame.
         // The last image velocity carries on through the gap (a jaw bead keeps moving).
-        prior.predicted_px = *vt.seen_px + static_cast<double>(vt.frames_missed) * vt.velocity_px;
+        // (for a few frames only: over a longer gap the motion has changed and the search
+        // drifts away; re-acquisition through the head pose takes over, Reacquire).
+        prior.predicted_px =
+            *vt.seen_px + static_cast<double>(std::min(vt.frames_missed, 3)) * vt.velocity_px;
         if (vt.radius_px > 0) {
           prior.radius_px = tracked_radius();
         } else {
@@ -164,11 +205,30 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       bead_opts[static_cast<size_t>(v)][i] = bead_options;
     }
   }
+  // Overlapping beads: not measured in that view. Those whose images overlap at rest (seen
+  // edge-on, one behind the other), and those of two locked-on tracks predicted closer than
+  // their radii's sum. (Not through older predictions: a marker's last sighting or rest
+  // position may be millimetres off, and would bar a neighbour that is clear of it.)
+  for (size_t v = 0; v < 2; ++v)
+    for (size_t i = 0; i < n; ++i) {
+      if (!out.flags[i].predicted[v]) continue;
+      if (overlap_at_rest_[v][i]) out.flags[i].ambiguous[v] = out.flags[i].overlapping[v] = true;
+      if (!tracks_[i].views[v].last_px) continue;
+      for (size_t j = i + 1; j < n; ++j) {
+        if (!out.flags[j].predicted[v] || !tracks_[j].views[v].last_px) continue;
+        const double reach =
+            priors[v][i].radius_px + priors[v][j].radius_px + options_.overlap_margin_px;
+        if ((predicted[v][i] - predicted[v][j]).squaredNorm() < reach * reach) {
+          out.flags[i].ambiguous[v] = out.flags[j].ambiguous[v] = out.flags[i].overlapping[v] =
+              out.flags[j].overlapping[v] = true;
+        }
+      }
+    }
   // No search reaches halfway to another marker's prediction: a marker whose bead is hidden
   // must not find its neighbour's instead.
   for (size_t v = 0; v < 2; ++v) {
     for (size_t i = 0; i < n; ++i) {
-      if (!out.flags[i].predicted[v]) continue;
+      if (!out.flags[i].predicted[v] || out.flags[i].ambiguous[v]) continue;
       double& gate = gates[v][i];
       for (size_t j = 0; j < n; ++j) {
         if (j == i || !out.flags[j].predicted[v]) continue;
@@ -200,7 +260,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     for (size_t v = 0; v < 2; ++v)
       if (out.beads[i][v].found() && !out.flags[i].ambiguous[v])
         images[i].image_px[v] = out.beads[i][v].centre_px;
-  out.geometry = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
+  out.geometry =
+      ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
   // Identity check in 3D: a marker whose head-frame position jumped farther than any
   // articulator moves since it was last placed has taken another bead; it is dropped and
   // flagged inconsistent (the geometry is then computed without it).
@@ -218,7 +279,9 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         images[i] = MarkerImages{};
       }
     }
-    if (any) out.geometry = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
+    if (any)
+      out.geometry =
+          ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
   }
 
   // 4. Flags, quality and the track update.
@@ -264,15 +327,33 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     if (p.valid && out.geometry.head_valid) {
       t.head_mm = p.head_mm;
       t.head_frame = frame;
+      t.anchors.clear();
+      for (size_t j : neighbours_[i])
+        if (out.geometry.markers[j].valid) t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
     }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);
   q.head_valid = out.geometry.head_valid;
   q.jaw_valid = out.geometry.jaw_valid;
   q.head_fit_rms_mm = out.geometry.head_fit_rms_mm;
+  q.head_references = out.geometry.head_references;
   q.jaw_fit_rms_mm = out.geometry.jaw_fit_rms_mm;
   if (out.geometry.head_valid) world_from_head_ = out.geometry.world_from_head;
   if (out.geometry.jaw_valid) head_from_splint_ = out.geometry.head_from_splint;
+
+  // The view's noise for the next frame's residual bounds: the median of the ring noise
+  // around the beads measured in this frame (most of them on skin, not on the outline).
+  for (size_t v = 0; v < 2; ++v) {
+    std::vector<double> noise;
+    for (size_t i = 0; i < n; ++i)
+      if (images[i].image_px[v] && !out.flags[i].inconsistent && !out.beads[i][v].used_brightness)
+        noise.push_back(out.beads[i][v].ring_noise_grey);
+    if (noise.size() >= 5) {
+      std::nth_element(noise.begin(), noise.begin() + static_cast<long>(noise.size() / 2),
+                       noise.end());
+      noise_grey_[v] = noise[noise.size() / 2];
+    }
+  }
 
   // 5. The lamps: once per view, from this frame's triangulated beads (their centres as
   // measured, their radii from their depth), at most 16 of them spread over the layout.
@@ -493,8 +574,15 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
   for (size_t i = 0; i < n; ++i)
     for (size_t v = 0; v < 2; ++v)
       if (measured(i, v)) images[i].image_px[v] = out.beads[i][v].centre_px;
-  const FrameGeometry g = ComputeFrameGeometry(cameras_, layout_, images, options_.geometry);
-  if (!g.head_valid) return;
+  FrameGeometry g =
+      ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
+  // Without this frame's head pose (a reference lost in both views), the last one predicts
+  // where to search: the head moves little from frame to frame, and the lost references
+  // themselves are found again this way.
+  if (!g.head_valid) {
+    g.world_from_head = world_from_head_;
+    g.jaw_valid = false;
+  }
   // Without this frame's jaw pose the splint markers are predicted where they were last seen;
   // a fast jaw movement takes them out of reach. They are the only beads of their colour:
   // their pattern is searched for around that prediction, per view (SplintPattern).
@@ -520,6 +608,10 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
         splint_at[v][static_cast<size_t>(splint[k])] = (*found)[k];
     }
   }
+  // Each marker's 3D prediction through this frame's poses, and its image per view.
+  std::vector<std::optional<Eigen::Vector3d>> world_of(n);
+  std::array<std::vector<std::optional<Eigen::Vector2d>>, 2> px_of;
+  for (size_t v = 0; v < 2; ++v) px_of[v].assign(n, std::nullopt);
   for (size_t i = 0; i < n; ++i) {
     const MarkerSpec& m = layout_.markers[i];
     Eigen::Vector3d head;
@@ -535,15 +627,37 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       }
     } else if (tracks_[i].head_mm) {
       head = *tracks_[i].head_mm;
+      // Moved as its neighbours measured in this frame have since it was last placed.
+      if (g.head_valid) {
+        Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+        int count = 0;
+        for (const auto& [j, then] : tracks_[i].anchors) {
+          if (!g.markers[j].valid) continue;
+          shift += g.markers[j].head_mm - then;
+          ++count;
+        }
+        if (count > 0) head += shift / count;
+      }
     } else {
       head = m.rest_mm;
     }
-    const Eigen::Vector3d world = g.world_from_head * head;
+    world_of[i] = g.world_from_head * head;
     for (size_t v = 0; v < 2; ++v) {
-      if (measured(i, v)) continue;
-      auto px = cameras_[v].Project(world);
+      if (m.kind == MarkerKind::kSplint && by_colour[v]) {
+        px_of[v][i] = splint_at[v][i];
+      } else {
+        px_of[v][i] = cameras_[v].Project(*world_of[i]);
+      }
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const MarkerSpec& m = layout_.markers[i];
+    if (!world_of[i]) continue;
+    const Eigen::Vector3d& world = *world_of[i];
+    for (size_t v = 0; v < 2; ++v) {
+      if (measured(i, v) || out.flags[i].overlapping[v]) continue;
+      const std::optional<Eigen::Vector2d>& px = px_of[v][i];
       const bool by_pattern = m.kind == MarkerKind::kSplint && by_colour[v];
-      if (by_pattern) px = splint_at[v][i];
       const double radius = ExpectedRadiusPx(v, world);
       if (!px || radius <= 0) continue;
       if (!regions_[v].contains(cv::Point(static_cast<int>(px->x()), static_cast<int>(px->y()))))
@@ -555,6 +669,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       prior.region = regions_[v];
       prior.shaded_fit = options_.shaded_fit[v];
       BeadDetectorOptions bead_options = options_.bead;
+      bead_options.image_noise_grey = noise_grey_[v];
       bead_options.search_radius_px = options_.reacquire_radius_px;
       // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
       // splint markers' predictions bound the search (the skin beads' are stale here).
@@ -562,7 +677,11 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       for (size_t j = 0; j < n; ++j) {
         if (j == i || !out.flags[j].predicted[v]) continue;
         if (by_pattern && layout_.markers[j].kind != MarkerKind::kSplint) continue;
-        const Eigen::Vector2d other = measured(j, v) ? out.beads[j][v].centre_px : predicted[v][j];
+        // Another marker not measured either is bounded by its prediction through this
+        // frame's poses too (its stale one would keep two lost neighbours from each other).
+        const Eigen::Vector2d other = measured(j, v) ? out.beads[j][v].centre_px
+                                      : px_of[v][j]  ? *px_of[v][j]
+                                                     : predicted[v][j];
         bead_options.search_radius_px = std::min(
             bead_options.search_radius_px, options_.neighbour_fraction * (other - *px).norm());
       }

@@ -34,6 +34,10 @@ struct TrackerOptions {
   /// in the view (nor falls below min_search_radius_px).
   double neighbour_fraction = 0.4;
   double min_search_radius_px = 1.5;
+  /// Two markers predicted closer than the sum of their beads' radii (plus this margin, px)
+  /// in a view overlap there (seen edge-on, two beads at different depths): neither is
+  /// measured in that view (the merged blob is neither bead's), both are flagged ambiguous.
+  double overlap_margin_px = 1.0;
   /// The most a marker moves in the head frame per frame (mm): a larger step means it took
   /// another bead (flagged inconsistent, not used).
   double max_step_mm = 4.0;
@@ -68,6 +72,8 @@ struct MarkerFlags {
   std::array<BeadStatus, 2> detection{BeadStatus::kNotFound, BeadStatus::kNotFound};
   std::array<bool, 2> predicted{false, false};  // a prediction existed (projects in the view)
   std::array<bool, 2> ambiguous{false, false};  // dropped: another marker claimed the bead
+  /// (and ambiguous): predicted over another marker's bead in that view, not measured there
+  std::array<bool, 2> overlapping{false, false};
   bool inconsistent = false;  // found in both views but the rays do not meet (epipolar)
   bool missing() const;       // no 3D position this frame
   /// Not measured in `view` (hidden, lost, outside, ambiguous, inconsistent).
@@ -83,6 +89,8 @@ struct FrameQuality {
   double max_triangulation_residual_px = kNaN;
   double head_fit_rms_mm = kNaN;
   double jaw_fit_rms_mm = kNaN;
+  /// References triangulated for the head frame: 3, or 2 and the third's ray (0: no head frame)
+  int head_references = 0;
   bool head_valid = false;  // false: no face / references lost (the frame is not measured)
   bool jaw_valid = false;
   bool cold = false;  // predicted from 3D (cold start or after a loss) for some marker
@@ -132,6 +140,9 @@ class Tracker {
     std::array<ViewTrack, 2> views;
     std::optional<Eigen::Vector3d> head_mm;  // last measured position in the head frame
     int64_t head_frame = 0;                  // the frame of head_mm
+    /// Its neighbours' head-frame positions in that frame (marker, position): a marker lost
+    /// for a while is predicted to have moved as they have since (the skin moves smoothly).
+    std::vector<std::pair<size_t, Eigen::Vector3d>> anchors;
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
@@ -154,6 +165,9 @@ class Tracker {
   TrackingLayout layout_;
   TrackerOptions options_;
   std::vector<MarkerTrack> tracks_;
+  std::vector<std::vector<size_t>> neighbours_;
+  std::array<double, 2> noise_grey_{0, 0};
+  std::array<std::vector<char>, 2> overlap_at_rest_;  // per view and marker  // per view, the beads' median ring noise (0: none yet)  // per skin marker, the nearest at rest
   calib::Rigid3 world_from_head_;  // last valid (or initial)
   std::optional<calib::Rigid3> head_from_splint_;
 };

@@ -79,8 +79,11 @@ struct GeometryErrors {
 
 // Runs the geometry over a short session; `measure(truth, marker, view)` gives the image of
 // a marker (or nothing). `render` renders the frames (else truth only).
+// With `expected_pose`, the head pose of the previous frame processed is given as the expected
+// one (as the tracker does).
 template <typename Measure>
-GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
+GeometryErrors RunGeometry(const char* what, bool render, Measure measure,
+                           bool expected_pose = false) {
   synth::SceneOptions options;  // noise sigma 2, blur 0.6 px, head motion on
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, options);
@@ -90,6 +93,7 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
   const auto session = synth::GenerateSession({"a", "i", "u", "apa"}, 8, 11);
   GeometryErrors e;
   cv::Mat bgr;
+  std::optional<calib::Rigid3> previous_pose;
   for (size_t f = 0; f < session.size(); f += 2) {
     const synth::FrameTruth truth = render ? scene.Render(static_cast<int64_t>(f), session[f], bgr)
                                            : scene.Truth(static_cast<int64_t>(f), session[f]);
@@ -102,7 +106,10 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure) {
         if (p.visible[v]) images[i].image_px[v] = measure(scene, bgr, p, layout.markers[i], v);
       }
     }
-    const FrameGeometry g = ComputeFrameGeometry(cameras, layout, images);
+    const FrameGeometry g =
+        ComputeFrameGeometry(cameras, layout, images, {},
+                             expected_pose && previous_pose ? &*previous_pose : nullptr);
+    previous_pose = truth.world_from_head;
     ++e.n_frames;
     for (size_t i = 0; i < layout.markers.size(); ++i) {
       if (!g.markers[i].valid) continue;
@@ -205,6 +212,49 @@ TEST(FrameGeometry, JawFromTwoSplintPointsAndTheThirdsRay) {
                     return p.image_px[v];
                   });
   EXPECT_EQ(wrong.n_jaw, 0);
+}
+
+// Only two references seen in both views, the third in the front view alone: given the
+// expected pose (the previous frame's), the head pose from the two 3D points and the third's
+// ray. Exact projections give the exact head frame; 0.05 px of image noise keeps the head-frame
+// points within 0.1 mm; a wrong third image (12 px off) gives no head frame; without an
+// expected pose, none either (the tracker always has one).
+TEST(FrameGeometry, HeadFromTwoReferencesAndTheThirdsRay) {
+  std::mt19937 rng(4);
+  for (const std::string lost : {"ref1", "ref2", "ref3"}) {
+    for (const double sigma_px : {0.0, 0.05}) {
+      std::normal_distribution<double> noise(0.0, sigma_px / std::sqrt(2.0) + 1e-12);
+      const std::string what = lost + " profile image lost, noise " + std::to_string(sigma_px);
+      const GeometryErrors e = RunGeometry(
+          what.c_str(), false,
+          [&](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+              const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
+            if (p.name == lost && v == 1) return std::nullopt;
+            return p.image_px[v] + Eigen::Vector2d(noise(rng), noise(rng));
+          },
+          true);
+      // The first frame has no previous one.
+      EXPECT_EQ(e.frames_without_head, 1) << what;
+      EXPECT_LE(e.RmsHead(), sigma_px > 0 ? 0.1 : 1e-4) << what;
+      EXPECT_LE(e.RmsHei(), sigma_px > 0 ? 0.1 : 1e-4) << what;
+      EXPECT_LE(e.RmsAdv(), sigma_px > 0 ? 0.1 : 1e-4) << what;
+    }
+  }
+  auto drop_ref2_profile = [&](double front_offset_px) {
+    return [front_offset_px](const synth::SceneRenderer&, const cv::Mat&,
+                             const synth::PointTruth& p, const MarkerSpec&,
+                             int v) -> std::optional<Eigen::Vector2d> {
+      if (p.name != "ref2") return p.image_px[v];
+      if (v == 1) return std::nullopt;
+      return p.image_px[v] + Eigen::Vector2d(front_offset_px, 0);
+    };
+  };
+  const GeometryErrors wrong =
+      RunGeometry("ref2 front image on another bead", false, drop_ref2_profile(12), true);
+  EXPECT_EQ(wrong.frames_without_head, wrong.n_frames);
+  const GeometryErrors unexpected =
+      RunGeometry("ref2 profile lost, no expected pose", false, drop_ref2_profile(0), false);
+  EXPECT_EQ(unexpected.frames_without_head, unexpected.n_frames);
 }
 
 // Through the bead detector on rendered frames (what it reaches today; see docs/tracking.md).

@@ -50,7 +50,7 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   std::vector<std::array<bool, 2>> measurable(n, {false, false});
   std::map<std::string, int> why_hidden, why_visible;
   int hidden = 0, flagged = 0, hit = 0, swaps = 0, found_after_blank = 0, found_frame0 = 0,
-      found_before_blank = 1 << 20;
+      found_before_blank = 1 << 20, head_frames = 0;
   cv::Mat bgr;
   for (size_t f = 0; f < session.size(); ++f) {
     const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
@@ -92,6 +92,7 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
       }
     }
     if (f == 0) found_frame0 = found;
+    head_frames += out.quality.head_valid;
     if (blank(f)) {
       EXPECT_FALSE(out.quality.head_valid);
       EXPECT_EQ(found, 0) << "a blank frame has no bead";
@@ -113,16 +114,25 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   std::printf(
       "tracker: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d, "
       "correct %d: precision %.3f recall %.3f; swaps %d; measured in the 5 frames before the "
-      "blank frames: at least %d, in the frame after them: %d\n",
+      "blank frames: at least %d, in the frame after them: %d; a head frame in %d of %zu "
+      "frames\n",
       found_frame0, n, hidden, flagged, hit, precision, recall, swaps, found_before_blank,
-      found_after_blank);
+      found_after_blank, head_frames, session.size());
   EXPECT_GT(hidden, 50);
   EXPECT_GE(recall, 0.99);
-  // Not yet the criteria (no swap, precision >= 0.99): the detector rejects visible
-  // beads in the profile view intermittently (bad fit: false "hidden" flags), and one marker
-  // there still takes a neighbour for a few frames (docs/tracking.md). This bound guards
-  // what holds today.
-  EXPECT_LE(swaps, 5);
+  // A head frame in every frame but the blank ones: a reference lost in one view (ref3, hidden
+  // in the front view for 7 frames; ref2, whose small profile bead the fit loses now and then)
+  // leaves two triangulated and the third's ray, and a reference lost is found again through
+  // the last head pose.
+  EXPECT_EQ(head_frames, static_cast<int>(session.size()) - (kBlankLast - kBlank + 1));
+  // No marker takes another's bead (beads whose images overlap in a view, seen edge-on, are
+  // not measured there).
+  EXPECT_EQ(swaps, 0);
+  // Not yet the criterion (precision >= 0.99): the detector rejects visible beads in
+  // the profile view intermittently (bad fit: false "hidden" flags; precision 0.50 here),
+  // mostly small beads beside another surface (the splint's bar, the lips; docs/tracking.md).
+  // This bound guards what holds today.
+  EXPECT_GE(precision, 0.45);
   // Tracking resumes after the blank frames (skin20 is lost by then).
   EXPECT_GE(found_after_blank, found_before_blank);
 }
