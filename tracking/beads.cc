@@ -331,14 +331,25 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
   }
   const double border_bgr[3] = {Median(m[0]), Median(m[1]), Median(m[2])};
+  // A coloured bead (the splint's): only its colour's own saturation (the colour minus its
+  // grey part) counts. A grey bar, the teeth or a dark backdrop next to it differ from the
+  // border in brightness, not in that hue, and would otherwise draw the start off the bead.
+  Eigen::Vector3d hue(prior.colour_bgr[0], prior.colour_bgr[1], prior.colour_bgr[2]);
+  {
+    const Eigen::Vector3d grey = Eigen::Vector3d::Ones().normalized();
+    hue -= hue.dot(grey) * grey;
+  }
+  const bool coloured = hue.norm() > 0.2 * std::sqrt(prior.colour_bgr.dot(prior.colour_bgr));
+  if (coloured) hue.normalize();
   std::vector<float> cover(static_cast<size_t>(w * h));
   for (int y = 0; y < h; ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
     for (int x = 0; x < w; ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
-      cover[static_cast<size_t>(y * w + x)] =
-          static_cast<float>(std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(
+          coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
+                   : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
   const int ri = static_cast<int>(std::floor(r0));

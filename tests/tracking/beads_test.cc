@@ -154,8 +154,9 @@ TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
   // What this detector reaches today (the target is 0.05 px with every bead found;
   // see docs/tracking.md).
   EXPECT_LE(rejected, total * 3 / 10);
-  EXPECT_LE(ours.Value(), 0.08);
+  EXPECT_LE(ours.Value(), 0.065);
   EXPECT_LE(ours_view[0].Value(), 0.05);
+  EXPECT_LE(ours_view[1].Value(), 0.09);
   EXPECT_LT(ours.Value(), 0.7 * chroma.Value());
   EXPECT_LT(ours.Value(), 0.1 * moments.Value());
   EXPECT_LT(ours.Value(), 0.2 * blobs.Value());

@@ -129,10 +129,10 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   // not measured there).
   EXPECT_EQ(swaps, 0);
   // Not yet the criterion (precision >= 0.99): the detector rejects visible beads in
-  // the profile view intermittently (bad fit: false "hidden" flags; precision 0.50 here),
-  // mostly small beads beside another surface (the splint's bar, the lips; docs/tracking.md).
-  // This bound guards what holds today.
-  EXPECT_GE(precision, 0.45);
+  // the profile view intermittently (bad fit: false "hidden" flags; precision 0.68 here),
+  // mostly skin15 when the painted lips enter its ring (docs/tracking.md). This bound guards
+  // what holds today.
+  EXPECT_GE(precision, 0.6);
   // Tracking resumes after the blank frames (skin20 is lost by then).
   EXPECT_GE(found_after_blank, found_before_blank);
 }
