@@ -360,10 +360,25 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   if (options_.estimate_light) {
     for (size_t v = 0; v < 2; ++v) {
       if (light_[v]) continue;
+      // One lamp lights both views: the profile view's direction follows from the front's
+      // through the two cameras' rotations (the profile's is the mirror's reflected one). Its
+      // own estimate is not trusted: lit from behind, its beads show a rim whose fit has
+      // minima 17 and 170 deg off (in 14 and 8 of the 34 corpus takes, scratch runs).
+      if (v == 1 && options_.one_lamp) {
+        if (!light_[0]) continue;
+        const Eigen::Matrix3d front = cameras_[0].cam_from_world.leftCols<3>();
+        const Eigen::Matrix3d profile = cameras_[1].cam_from_world.leftCols<3>();
+        light_[1] = (profile * front.inverse() * *light_[0]).normalized();
+        continue;
+      }
       std::vector<BeadPrior> beads;
       for (size_t i = 0; i < n; ++i) {
         const MarkerPoint& p = out.geometry.markers[i];
         if (!p.valid || !images[i].image_px[v] || out.flags[i].inconsistent) continue;
+        // White beads only: the splint's coloured markers are small, touch the splint's bars in
+        // the profile view, and their shading is modelled in chroma with a highlight term; one
+        // or two of them among the 16 turned the profile view's lamp by 17-170 deg.
+        if (layout_.markers[i].kind == MarkerKind::kSplint) continue;
         BeadPrior prior;
         prior.radius_px = ExpectedRadiusPx(v, p.world_mm);
         if (prior.radius_px <= 0) continue;

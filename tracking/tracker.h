@@ -65,6 +65,9 @@ struct TrackerOptions {
   /// it on (no wrong identity over the 34-item session, tests/pipeline/identity_test.cc).
   bool estimate_light = false;
   int light_min_beads = 8;
+  /// One lamp lights the scene: the profile view's lamp direction is the front view's carried
+  /// through the cameras (not estimated from the profile's own beads).
+  bool one_lamp = true;
 };
 
 /// Why a marker has no 3D position in a frame, or a doubt about it.

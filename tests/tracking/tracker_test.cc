@@ -213,6 +213,53 @@ TEST(Tracker, EstimatesEachViewsLampAndRefinesTheBeads) {
   EXPECT_LT(rms[1], 0.8 * rms[0]);
 }
 
+// One lamp lights both views: the profile view's lamp is the front's carried through the
+// cameras. Estimated from the profile's own beads (lit from behind, a rim each) it lands 17.3,
+// 1.7 and 3.6 deg off on these takes' first frames (the corpus items i, e and O, as the session
+// pipeline renders them: scene seed 1000 + index; printed, not asserted); carried over it is as
+// good as the front's.
+TEST(Tracker, TheProfileViewsLampFollowsTheFrontsAcrossTakes) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const std::vector<std::pair<std::string, int>> takes{{"i", 0}, {"e", 1}, {"O", 4}};
+  for (const auto& [item, index] : takes) {
+    synth::SceneOptions so;
+    so.seed = static_cast<uint64_t>(1000 + index);
+    const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
+    const auto session = synth::GenerateSession({item}, 4, static_cast<uint64_t>(1000 + index));
+    for (const bool one_lamp : {true, false}) {
+      TrackerOptions options;
+      options.estimate_light = true;
+      options.one_lamp = one_lamp;
+      Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                      {testing::RegionRect(scene.rig(), calib::View::kFront),
+                       testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                      layout, synth::DefaultWorldFromHead(), options);
+      tracker.SetInitialImages(
+          testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true));
+      cv::Mat bgr;
+      for (size_t f = 0; f < 2; ++f) {
+        scene.Render(static_cast<int64_t>(f), session[f], bgr);
+        tracker.Track(static_cast<int64_t>(f), bgr);
+      }
+      std::array<double, 2> deg{};
+      for (int v = 0; v < 2; ++v) {
+        const auto& l = tracker.light_in_view()[static_cast<size_t>(v)];
+        ASSERT_TRUE(l) << item << " view " << v;
+        const Eigen::Vector3d t = scene.LightInView(static_cast<calib::View>(v));
+        deg[static_cast<size_t>(v)] = std::atan2(l->cross(t).norm(), l->dot(t)) * 180 / M_PI;
+      }
+      std::printf("take %s, %s: lamp %.2f deg (front), %.2f deg (profile) from the truth\n",
+                  item.c_str(), one_lamp ? "one lamp" : "each view's own", deg[0], deg[1]);
+      EXPECT_LT(deg[0], 2.0) << item;
+      if (one_lamp) {
+        EXPECT_LT(deg[1], 2.0) << item;
+      }
+    }
+  }
+}
+
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
 // bench_tracking's fastest case): each measured bead's radius stays near the one its
 // diameter and depth give. (Each
