@@ -30,6 +30,7 @@ namespace {
 struct TrackArgs {
   std::string rig, calib, layout, video, labels, out;
   std::string incisor_predictor;  // empty: the incisor only where the splint gives it
+  bool lamps = false;
   bool quiet = false;
 };
 
@@ -65,6 +66,7 @@ void RunTrack(const TrackArgs& a) {
   }
   const tracking::TrackingLayout layout = tracking::ReadTrackingLayout(a.layout);
   tracking::TrackTakeOptions options;
+  options.tracker.estimate_light = a.lamps;
   options.initial_images = tracking::ParseMarkerLabels(ReadFile(a.labels), layout, a.labels);
   // Read and checked against the layout before the take is tracked, so that a wrong file is
   // refused at once.
@@ -148,6 +150,10 @@ void RegisterTrackCommand(CLI::App& app) {
                 "head frame but no jaw pose and every input bead measured, the incisor, JawHei "
                 "and JawAdv are predicted from the skin beads (incisor_source: predicted)")
       ->check(CLI::ExistingFile);
+  c->add_flag("--lamps", a->lamps,
+              "estimate the lamp's direction from the first frame's beads and refine every "
+              "locked-on bead by its shading, as `session process` does (more accurate centres; "
+              "docs/tracking.md)");
   c->add_flag("--quiet", a->quiet, "no progress on standard error");
   c->callback([a] { RunTrack(*a); });
 }

@@ -158,6 +158,42 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
     }
   }
 
+  // --lamps: the same take with each view's lamp estimated (as `session process` does): the
+  // jaw found in at least as many frames, and within the same gross bound of the truth.
+  {
+    const fs::path lamps_out = dir / "frames_lamps.csv";
+    RunResult lit = RunArtiface(common + " --lamps --labels " + (dir / "labels.csv").string() +
+                                    " --out " + lamps_out.string(),
+                                dir);
+    ASSERT_EQ(lit.exit_code, 0) << lit.err;
+    const auto lit_rows = ReadCsv(lamps_out);
+    ASSERT_EQ(lit_rows.size(), rows.size());
+    double l_hei = 0, l_adv = 0;
+    int l_jaw = 0;
+    for (int f = 1; f <= kFrames; ++f) {
+      const auto& r = lit_rows[static_cast<size_t>(f)];
+      EXPECT_EQ(r[static_cast<size_t>(c_head)], "1") << "frame " << f - 1;
+      if (r[static_cast<size_t>(c_hei)].empty()) continue;
+      ++l_jaw;
+      l_hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
+                            std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_hei)]),
+                        2);
+      l_adv += std::pow(std::stod(r[static_cast<size_t>(c_adv)]) -
+                            std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_adv)]),
+                        2);
+    }
+    std::printf("jaw in %d of %d frames (%d without --lamps)", l_jaw, kFrames, jaw);
+    if (l_jaw > 0)
+      std::printf(": JawHei RMS %.3f, JawAdv RMS %.3f mm", std::sqrt(l_hei / l_jaw),
+                  std::sqrt(l_adv / l_jaw));
+    std::printf("\n");
+    EXPECT_GE(l_jaw, jaw);
+    if (l_jaw > 0) {
+      EXPECT_LT(std::sqrt(l_hei / l_jaw), 0.5);
+      EXPECT_LT(std::sqrt(l_adv / l_jaw), 0.5);
+    }
+  }
+
   // --incisor-predictor: a predictor of the incisor from the skin beads, fitted on the true
   // table of another splint session (other items and seed), fills the frames without the jaw
   // pose, marked "predicted"; the frames with it keep the splint's incisor. Its inputs are the
