@@ -95,6 +95,17 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
   const auto truth = ReadCsv(take / "truth_frames.csv");
   ASSERT_EQ(truth.size(), rows.size());
   const int t_hei = Column(truth[0], "JawHei"), t_adv = Column(truth[0], "JawAdv");
+  // Adds row f's squared JawHei and JawAdv errors against the truth (the caller skips the
+  // frames without the jaw).
+  auto add_jaw_errors = [&](const std::vector<std::string>& r, int f, double& hei, double& adv) {
+    const auto& t = truth[static_cast<size_t>(f)];
+    hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
+                        std::stod(t[static_cast<size_t>(t_hei)]),
+                    2);
+    adv += std::pow(std::stod(r[static_cast<size_t>(c_adv)]) -
+                        std::stod(t[static_cast<size_t>(t_adv)]),
+                    2);
+  };
   static constexpr const char* kLipMeasures[3] = {"ProTop", "LipHei", "LipTop"};
   int c_lip[3], t_lip[3], n_lip[3] = {0, 0, 0};
   double s_lip[3] = {0, 0, 0};
@@ -131,12 +142,7 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
         << "frame " << f - 1;
     if (r[static_cast<size_t>(c_hei)].empty()) continue;
     ++jaw;
-    s_hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
-                          std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_hei)]),
-                      2);
-    s_adv += std::pow(std::stod(r[static_cast<size_t>(c_adv)]) -
-                          std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_adv)]),
-                      2);
+    add_jaw_errors(r, f, s_hei, s_adv);
   }
   // In this take the jaw opens from the first frame, by more than 20 px a frame at the splint
   // in the front view. The splint markers are found again by their colour's pattern
@@ -175,12 +181,7 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
       EXPECT_EQ(r[static_cast<size_t>(c_head)], "1") << "frame " << f - 1;
       if (r[static_cast<size_t>(c_hei)].empty()) continue;
       ++l_jaw;
-      l_hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
-                            std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_hei)]),
-                        2);
-      l_adv += std::pow(std::stod(r[static_cast<size_t>(c_adv)]) -
-                            std::stod(truth[static_cast<size_t>(f)][static_cast<size_t>(t_adv)]),
-                        2);
+      add_jaw_errors(r, f, l_hei, l_adv);
     }
     std::printf("jaw in %d of %d frames (%d without --lamps)", l_jaw, kFrames, jaw);
     if (l_jaw > 0)

@@ -97,6 +97,17 @@ class PipelineTest : public ::testing::Test {
     fs::copy_file(study_->db, db);
     return db;
   }
+  // Runs the calibration step only: the run is cancelled as soon as the tracking starts.
+  static void CalibrateOnly(const fs::path& db) {
+    CancelToken cancel;
+    EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5),
+                                JobContext(
+                                    [&](const Progress& p) {
+                                      if (p.stage == "track") cancel.Cancel();
+                                    },
+                                    &cancel)),
+                 Cancelled);
+  }
   // Every stored row that processing writes, for comparing two runs.
   using Rows = std::map<std::tuple<std::int64_t, int>,
                         std::tuple<std::vector<double>, std::vector<double>, std::int64_t>>;
@@ -343,14 +354,7 @@ TEST_F(PipelineTest, CorruptDatabaseIsNamedAndLeftAlone) {
 
 TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
   const fs::path db = CopyDb("full");
-  CancelToken cancel;
-  EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5),
-                              JobContext(
-                                  [&](const Progress& p) {
-                                    if (p.stage == "track") cancel.Cancel();
-                                  },
-                                  &cancel)),
-               Cancelled);
+  CalibrateOnly(db);
   int pages = 0, stored = 0;
   {
     session::SessionStore s(db.string());
@@ -380,17 +384,7 @@ TEST_F(PipelineTest, FullDiskGivesAClearErrorAndTheFileStaysReadable) {
 // cancellation stops it between frames.
 TEST_F(PipelineTest, TrackTakeDecodingAheadMatchesSequentialAndFailsAtACorruptFrame) {
   const fs::path db = CopyDb("decode-ahead");
-  {
-    // Calibrate only: cancelled as soon as the tracking starts.
-    CancelToken cancel;
-    EXPECT_THROW(ProcessSession(db.string(), Opts(1, 4, 5),
-                                JobContext(
-                                    [&](const Progress& p) {
-                                      if (p.stage == "track") cancel.Cancel();
-                                    },
-                                    &cancel)),
-                 Cancelled);
-  }
+  CalibrateOnly(db);
   session::SessionStore s(db.string());
   const session::Take take = s.Takes().at(0);
   TakeTrackingInput in{take.video_path,       *s.CurrentCalibration(),
