@@ -115,13 +115,16 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const int by0 = static_cast<int>(std::lround(start.y())) - half;
   const int side = 2 * half + 1;
   if (bx0 < 0 || by0 < 0 || bx0 + side > window.width || by0 + side > window.height) return fit;
-  Eigen::MatrixXd data(side, side), bg(side, side);
+  const size_t area = static_cast<size_t>(side * side);
+  auto at = [side](int y, int x) { return static_cast<size_t>(y * side + x); };
+  std::vector<double> data(area), bg(area);
   for (int y = 0; y < side; ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + by0 + y) + 3 * (window.x + bx0);
     for (int x = 0; x < side; ++x) {
-      data(y, x) = wdir.x() * row[3 * x] + wdir.y() * row[3 * x + 1] + wdir.z() * row[3 * x + 2];
-      bg(y, x) = bg_plane.x() * (bx0 + x - start.x()) + bg_plane.y() * (by0 + y - start.y()) +
-                 bg_plane.z();
+      data[at(y, x)] =
+          wdir.x() * row[3 * x] + wdir.y() * row[3 * x + 1] + wdir.z() * row[3 * x + 2];
+      bg[at(y, x)] = bg_plane.x() * (bx0 + x - start.x()) + bg_plane.y() * (by0 + y - start.y()) +
+                     bg_plane.z();
     }
   }
   // The blur kernel (separable, radius 2).
@@ -135,20 +138,52 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   for (double& k : kernel) k /= ksum;
   constexpr int kSs = 4;
   const double saturation = 255.0 * wdir.sum();
-  // Parameters: cx, cy (box coordinates), r, f0, Lx, Ly, Lz.
-  using Vec7 = Eigen::Matrix<double, 8, 1>;
-  using Mat7 = Eigen::Matrix<double, 8, 8>;
-  Eigen::MatrixXd sharp(side, side), tmp(side, side), model(side, side);
-  auto render = [&](const Vec7& p) {
+  // Parameters: cx, cy (box coordinates), r, f0, Lx, Ly, Lz, the highlight's strength.
+  using Vec8 = Eigen::Matrix<double, 8, 1>;
+  using Mat8 = Eigen::Matrix<double, 8, 8>;
+  constexpr int kParams = 8;
+  // With a known lamp direction, p(4) is the light's strength along it; the radius, p(5) and
+  // p(6) are held.
+  bool active[kParams];
+  for (int k = 0; k < kParams; ++k) active[k] = !(known_light && (k == 2 || k == 5 || k == 6));
+  // The model is linear in the ambient level, the highlight's strength and, with a known lamp,
+  // the light's strength (below saturation): their Jacobian columns are rendered in the same
+  // pass as the model, as planes beside it. Only the centre, the radius and a free light's
+  // direction need a render each (forward differences): with a known lamp, 2 renders per
+  // iteration instead of 5. A model is box-sized planes: the blurred value (plane 0), then
+  // the derivatives in f0, the light's strength and the highlight's (planes 1-3).
+  constexpr int kPlanes = 4;
+  constexpr int kPlaneOf[kParams] = {0, 0, 0, 1, 2, 0, 0, 3};  // 0: not a plane
+  std::vector<double> sharp(kPlanes * area), tmp(kPlanes * area);
+  std::vector<double> model_cur(kPlanes * area), model_try(kPlanes * area), model_fd(area);
+  // Whether column k is rendered as a plane at p (else differenced). (A negative strength
+  // would turn the light, and the highlight with it.)
+  auto linear = [&](int k, const Vec8& p) {
+    return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0);
+  };
+  auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
     const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
     const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
-    // With a known lamp direction, p(4) is the light's strength along it (p(5), p(6) unused).
     const Eigen::Vector3d light =
         known_light ? Eigen::Vector3d(p(4) * *known_light) : Eigen::Vector3d(p(4), p(5), p(6));
     const Eigen::Vector3d half_vec = (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    const double inv_r = 1.0 / r, inv_r2 = inv_r * inv_r;
+    const double f0 = p(3), ks = p(7);
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
-        double cover = 0, acc = 0;
+        const size_t o = at(y, x);
+        // A pixel whose sub-samples are all beyond the silhouette's ramp is background.
+        const double gx = std::max(0.0, std::abs(x - cx) - 0.5 + 0.5 / kSs);
+        const double gy = std::max(0.0, std::abs(y - cy) - 0.5 + 0.5 / kSs);
+        if (gx * gx + gy * gy >= r_out2) {
+          sharp[o] = std::min(saturation, bg[o]);
+          if constexpr (kWithPlanes) {
+            for (int k = 1; k < kPlanes; ++k) sharp[k * area + o] = 0;
+          }
+          continue;
+        }
+        double cover = 0, acc = 0, acc_light = 0, acc_spec = 0;
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           for (int i = 0; i < kSs; ++i) {
@@ -162,49 +197,64 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
             const double dist = std::sqrt(dist2);
             const double w = std::clamp((r - dist) * kSs + 0.5, 0.0, 1.0);
             if (w <= 0) continue;
-            const double d2 = std::min(dist * dist / (r * r), 1.0 - 1e-9);
-            const double inv_r = 1.0 / r;
+            const double d2 = std::min(dist2 * inv_r2, 1.0 - 1e-9);
             const Eigen::Vector3d nrm(dx * inv_r, dy * inv_r, -std::sqrt(1 - d2));
             const double lambert = light.dot(nrm);
             double spec = std::max(0.0, nrm.dot(half_vec));
             spec = specular_exponent == 32 ? Pow32(spec) : std::pow(spec, specular_exponent);
-            acc += w * (p(3) + std::max(0.0, lambert) + p(7) * spec);
+            acc += w * (f0 + std::max(0.0, lambert) + ks * spec);
             cover += w;
+            if constexpr (kWithPlanes) {
+              if (known_light && lambert > 0) acc_light += w * known_light->dot(nrm);
+              acc_spec += w * spec;
+            }
           }
         }
         const double a = cover / (kSs * kSs);
         // The sensor saturates (a white highlight clips at 255 in every channel).
-        sharp(y, x) =
-            std::min(saturation, (1 - a) * bg(y, x) + (cover > 0 ? a * acc / cover : 0.0));
+        const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc / cover : 0.0);
+        const bool clipped = v > saturation;
+        sharp[o] = clipped ? saturation : v;
+        if constexpr (kWithPlanes) {
+          sharp[1 * area + o] = clipped ? 0.0 : a;
+          sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
+          sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+        }
       }
-    for (int y = 0; y < side; ++y)
-      for (int x = 0; x < side; ++x) {
-        double s = 0;
-        for (int k = -2; k <= 2; ++k) s += kernel[k + 2] * sharp(y, std::clamp(x + k, 0, side - 1));
-        tmp(y, x) = s;
-      }
-    for (int y = 0; y < side; ++y)
-      for (int x = 0; x < side; ++x) {
-        double s = 0;
-        for (int k = -2; k <= 2; ++k) s += kernel[k + 2] * tmp(std::clamp(y + k, 0, side - 1), x);
-        model(y, x) = s;
-      }
+    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
+      if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
+      const double* sp = sharp.data() + k * area;
+      double* tp = tmp.data() + k * area;
+      double* mp = model.data() + k * area;
+      for (int y = 0; y < side; ++y)
+        for (int x = 0; x < side; ++x) {
+          double s = 0;
+          for (int t = -2; t <= 2; ++t)
+            s += kernel[t + 2] * sp[at(y, std::clamp(x + t, 0, side - 1))];
+          tp[at(y, x)] = s;
+        }
+      for (int y = 0; y < side; ++y)
+        for (int x = 0; x < side; ++x) {
+          double s = 0;
+          for (int t = -2; t <= 2; ++t)
+            s += kernel[t + 2] * tp[at(std::clamp(y + t, 0, side - 1), x)];
+          mp[at(y, x)] = s;
+        }
+    }
   };
   // The residual pixels: the edge band, without the highlight's core or the box's border.
-  std::vector<std::pair<int, int>> pix;
+  std::vector<size_t> pix;
   const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
   for (int y = 2; y < side - 2; ++y)
     for (int x = 2; x < side - 2; ++x) {
-      const double d = std::hypot(x - c0.x(), y - c0.y());
-      if (d <= r0 + 1.8) pix.emplace_back(y, x);
+      const double dd = std::hypot(x - c0.x(), y - c0.y());
+      if (dd <= r0 + 1.8) pix.push_back(at(y, x));
     }
   const int n = static_cast<int>(pix.size());
   if (n < 12) return fit;
-  auto residuals = [&](const Vec7& p, Eigen::VectorXd& res) {
-    render(p);
+  auto residuals = [&](const std::vector<double>& model, Eigen::VectorXd& res) {
     res.resize(n);
-    for (int i = 0; i < n; ++i)
-      res(i) = data(pix[i].first, pix[i].second) - model(pix[i].first, pix[i].second);
+    for (int i = 0; i < n; ++i) res(i) = data[pix[i]] - model[pix[i]];
   };
   // Start: the ambient level at a third of the core's brightness above zero, the light
   // toward the camera.
@@ -213,55 +263,66 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
       if (std::hypot(x - c0.x(), y - c0.y()) < 0.6 * r0) {
-        core += data(y, x);
+        core += data[at(y, x)];
         ++n_core;
       }
   core = n_core > 0 ? core / n_core : bg_plane.z() + 60;
   // Two starts for the light's direction (the fit has local minima in it); the best wins.
   // (Only views lit from the camera's side come here: the light starts toward the camera.)
   const Eigen::Vector3d starts[] = {{0, 0, -0.65}, {-0.35, -0.35, -0.5}};
-  Vec7 best_p = Vec7::Zero();
+  Vec8 best_p = Vec8::Zero();
   double best_cost = std::numeric_limits<double>::infinity();
   const int num_starts = known_light ? 1 : 2;
+  Eigen::Matrix<double, Eigen::Dynamic, kParams> jac(n, kParams);
+  Eigen::VectorXd res0(n), res1(n);
   for (int si = 0; si < num_starts; ++si) {
     const Eigen::Vector3d& l0 = starts[si];
-    Vec7 p;
+    Vec8 p;
     p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
     if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
-    Eigen::VectorXd res0, res1;
-    residuals(p, res0);
+    render(p, model_cur, std::true_type{});
+    residuals(model_cur, res0);
     double cost = res0.squaredNorm(), lambda = 1e-2;
     for (int it = 0; it < iterations; ++it) {
-      Eigen::MatrixXd jac = Eigen::MatrixXd::Zero(n, 8);
-      for (int k = 0; k < 8; ++k) {
-        if (known_light && (k == 5 || k == 6)) continue;
-        if (known_light && k == 2) continue;
-        Vec7 q = p;
-        const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
-        q(k) += h;
-        residuals(q, res1);
-        jac.col(k) = (res1 - res0) / h;
+      for (int k = 0; k < kParams; ++k) {
+        if (!active[k]) {
+          jac.col(k).setZero();
+        } else if (linear(k, p)) {
+          const double* dp = model_cur.data() + kPlaneOf[k] * area;
+          for (int i = 0; i < n; ++i) jac(i, k) = -dp[pix[i]];
+        } else {
+          Vec8 q = p;
+          const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
+          q(k) += h;
+          render(q, model_fd, std::false_type{});
+          residuals(model_fd, res1);
+          jac.col(k) = (res1 - res0) / h;
+        }
       }
-      const Mat7 jtj = jac.transpose() * jac;
-      const Vec7 g = jac.transpose() * res0;
+      const Mat8 jtj = jac.transpose() * jac;
+      const Vec8 g = jac.transpose() * res0;
       bool improved = false;
       for (int tries = 0; tries < 8 && !improved; ++tries) {
-        Mat7 a = jtj;
+        Mat8 a = jtj;
         a.diagonal() += lambda * jtj.diagonal().cwiseMax(1e-9);
         if (known_light) a(5, 5) = a(6, 6) = 1;  // unused: a zero step
         if (known_light) a(2, 2) = 1;
-        const Vec7 step = -a.ldlt().solve(g);
+        const Vec8 step = -a.ldlt().solve(g);
         if (!step.allFinite()) break;
-        const Vec7 q = p + step;
-        residuals(q, res1);
+        const Vec8 q = p + step;
+        render(q, model_try, std::true_type{});
+        residuals(model_try, res1);
         const double c1 = res1.squaredNorm();
         if (c1 < cost) {
           p = q;
-          res0 = res1;
+          res0.swap(res1);
+          model_cur.swap(model_try);
           cost = c1;
           lambda = std::max(1e-7, lambda * 0.3);
           improved = true;
-          if (step.head<3>().norm() < 1e-4) it = iterations;
+          // Converged: the centre moves by less than a few thousandths of a pixel, far below
+          // its noise (the tests' accuracy is that of stopping at 1e-4 px, with fewer renders).
+          if (step.head<3>().norm() < 3e-3) it = iterations;
         } else {
           lambda *= 8;
         }
@@ -273,7 +334,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
       best_p = p;
     }
   }
-  const Vec7 p = best_p;
+  const Vec8 p = best_p;
   const double cost = best_cost;
   fit.centre = p.head<2>() + Eigen::Vector2d(bx0, by0);
   fit.radius_px = p(2);
@@ -283,7 +344,6 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   fit.front_lit = known_light ? known_light->z() < 0 : p(6) < 0;
   return fit;
 }
-
 }  // namespace
 
 const char* BeadStatusName(BeadStatus status) {
