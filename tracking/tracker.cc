@@ -363,7 +363,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       // One lamp lights both views: the profile view's direction follows from the front's
       // through the two cameras' rotations (the profile's is the mirror's reflected one). Its
       // own estimate is not trusted: lit from behind, its beads show a rim whose fit has
-      // minima 17 and 170 deg off (in 14 and 8 of the 34 corpus takes, scratch runs).
+      // minima about 17 and 170 deg off (17 deg in 14 of the 34 corpus takes in a scratch run;
+      // docs/tracking.md).
       if (v == 1 && options_.one_lamp) {
         if (!light_[0]) continue;
         const Eigen::Matrix3d front = cameras_[0].cam_from_world.leftCols<3>();
@@ -376,8 +377,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         const MarkerPoint& p = out.geometry.markers[i];
         if (!p.valid || !images[i].image_px[v] || out.flags[i].inconsistent) continue;
         // White beads only: the splint's coloured markers are small, touch the splint's bars in
-        // the profile view, and their shading is modelled in chroma with a highlight term; one
-        // or two of them among the 16 turned the profile view's lamp by 17-170 deg.
+        // the profile view, and their shading is modelled in chroma with a highlight term (with
+        // them among the 16, the profile's own estimate flipped by 170 deg in a scratch run).
         if (layout_.markers[i].kind == MarkerKind::kSplint) continue;
         BeadPrior prior;
         prior.radius_px = ExpectedRadiusPx(v, p.world_mm);
@@ -591,9 +592,9 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (measured(i, v)) images[i].image_px[v] = out.beads[i][v].centre_px;
   FrameGeometry g =
       ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
-  // Without this frame's head pose (a reference lost in both views), the last one predicts
-  // where to search: the head moves little from frame to frame, and the lost references
-  // themselves are found again this way.
+  // Without this frame's head pose (fewer than two references triangulated, or the pose from
+  // two and the third's ray refused), the last one predicts where to search: the head moves
+  // little from frame to frame, and the lost references themselves are found again this way.
   if (!g.head_valid) {
     g.world_from_head = world_from_head_;
     g.jaw_valid = false;
