@@ -60,9 +60,10 @@ struct TrackerOptions {
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
-  /// tracker's hidden-bead test take it changes which beads are claimed near hidden ones (more
-  /// wrong claims, though flagged), and that is not resolved yet. The session pipeline turns
-  /// it on (no wrong identity over the 34-item session, tests/pipeline/identity_test.cc).
+  /// tracker's hidden-bead test take it lets a hidden bead be measured at its occluder's edge
+  /// in 2 frames, and that is not resolved yet. The session pipeline turns it on (no wrong
+  /// identity over the 34-item session, tests/pipeline/identity_test.cc), as does
+  /// `artiface track --lamps`.
   bool estimate_light = false;
   int light_min_beads = 8;
   /// One lamp lights the scene: the profile view's lamp direction is the front view's carried
