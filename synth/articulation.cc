@@ -188,6 +188,13 @@ std::string BeadLayoutToJson(const BeadLayout& layout) {
   j["skin"] = group(layout.skin);
   j["references"] = group(layout.references);
   j["splint"] = group(layout.splint);
+  nlohmann::json arms = nlohmann::json::array();
+  for (const auto& arm : layout.splint_arms) {
+    arms.push_back({layout.splint.at(static_cast<size_t>(arm[0])).name,
+                    layout.splint.at(static_cast<size_t>(arm[1])).name});
+  }
+  j["splint_arms"] = arms;
+  j["splint_arm_width_mm"] = layout.splint_arm_width_mm;
   j["frames"] = {{"skin", "head"}, {"references", "head"}, {"splint", "splint"}};
   return j.dump(2) + "\n";
 }
@@ -227,6 +234,21 @@ BeadLayout BeadLayoutFromJson(const std::string& text, const std::string& file) 
     group("skin", layout.skin);
     group("references", layout.references);
     group("splint", layout.splint);
+    // (Files written before the arms were recorded: the default frame, as they were drawn.)
+    layout.splint_arm_width_mm = j.value("splint_arm_width_mm", layout.splint_arm_width_mm);
+    if (j.contains("splint_arms")) layout.splint_arms.clear();
+    for (const auto& arm : j.value("splint_arms", nlohmann::json::array())) {
+      std::array<int, 2> ends{-1, -1};
+      for (size_t e = 0; e < 2; ++e) {
+        const std::string name = arm.at(e).get<std::string>();
+        for (size_t i = 0; i < layout.splint.size(); ++i)
+          if (layout.splint[i].name == name) ends[e] = static_cast<int>(i);
+        if (ends[e] < 0)
+          throw InputError(file + ": field 'splint_arms' names '" + name +
+                           "', which is not a splint marker");
+      }
+      layout.splint_arms.push_back(ends);
+    }
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file + ": " + e.what());
   }

@@ -61,6 +61,10 @@ struct BeadLayout {
   double bead_diameter_mm = 3.0;
   std::array<int, 3> bead_bgr{235, 235, 240};        // white plastic beads
   std::array<int, 3> splint_bead_bgr{40, 200, 240};  // yellow markers on the splint
+  /// The splint's frame: straight arms (bars) joining pairs of splint markers (indices into
+  /// `splint`), of this width; the markers sit on them.
+  std::vector<std::array<int, 2>> splint_arms{{0, 1}, {0, 2}};
+  double splint_arm_width_mm = 1.6;
 };
 
 /// The default layout: 32 skin beads on the midline-left of the face where both views see

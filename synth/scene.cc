@@ -487,16 +487,16 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
     FillPolygonCoverage(region, outer, lip_colour);
     if (truth.measures.lip_hei > 0) FillPolygonCoverage(region, inner, mouth_colour);
     // Splint frame: bars between the markers.
-    std::vector<Eigen::Vector2d> sp;
-    for (const auto& h : a.splint) {
-      const auto p = ProjectIdeal(view, w_h * h);
-      if (p) sp.push_back(*p - Eigen::Vector2d(r.x, r.y));
-    }
-    const auto spf = ToFixedPoint(sp, kShift);
     const double depth = (rig_.CamFromWorld(view) * (w_h * a.splint[0]).homogeneous()).z();
-    const int thick = std::max(1, static_cast<int>(std::lround(k.fx_px * 1.6 / depth)));
-    for (size_t i = 1; i < spf.size(); ++i) {
-      cv::line(region, spf[0], spf[i], splint_colour, thick, cv::LINE_AA, kShift);
+    const int thick =
+        std::max(1, static_cast<int>(std::lround(k.fx_px * layout_.splint_arm_width_mm / depth)));
+    for (const auto& arm : layout_.splint_arms) {
+      const auto p0 = ProjectIdeal(view, w_h * a.splint.at(static_cast<size_t>(arm[0])));
+      const auto p1 = ProjectIdeal(view, w_h * a.splint.at(static_cast<size_t>(arm[1])));
+      if (!p0 || !p1) continue;
+      const auto ends =
+          ToFixedPoint({*p0 - Eigen::Vector2d(r.x, r.y), *p1 - Eigen::Vector2d(r.x, r.y)}, kShift);
+      cv::line(region, ends[0], ends[1], splint_colour, thick, cv::LINE_AA, kShift);
     }
   }
 

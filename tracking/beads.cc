@@ -108,7 +108,8 @@ struct SphereFit {
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
                           const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
                           double blur_sigma_px, double specular_exponent, int iterations,
-                          const std::optional<Eigen::Vector3d>& known_light = std::nullopt) {
+                          const std::optional<Eigen::Vector3d>& known_light = std::nullopt,
+                          const std::vector<float>* bar_cover = nullptr, double bar_level = 0) {
   SphereFit fit;
   const int half = static_cast<int>(std::ceil(r0 + 3));
   const int bx0 = static_cast<int>(std::lround(start.x())) - half;
@@ -125,6 +126,9 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           wdir.x() * row[3 * x] + wdir.y() * row[3 * x + 1] + wdir.z() * row[3 * x + 2];
       bg[at(y, x)] = bg_plane.x() * (bx0 + x - start.x()) + bg_plane.y() * (by0 + y - start.y()) +
                      bg_plane.z();
+      if (bar_cover)
+        bg[at(y, x)] +=
+            bar_level * (*bar_cover)[static_cast<size_t>((by0 + y) * window.width + bx0 + x)];
     }
   }
   // The blur kernel (separable, radius 2).
@@ -362,6 +366,20 @@ const char* BeadStatusName(BeadStatus status) {
   return "?";
 }
 
+double ImageStripe::Coverage(const Eigen::Vector2d& p, double sigma_px) const {
+  const Eigen::Vector2d axis = to_px - from_px;
+  const double len = axis.norm();
+  if (len <= 0) return 0;
+  const Eigen::Vector2d u = axis / len;
+  const double t = (p - from_px).dot(u);
+  const double d = std::abs(u.x() * (p.y() - from_px.y()) - u.y() * (p.x() - from_px.x()));
+  const double inv = 1.0 / std::max(1e-6, sigma_px);
+  const double across =
+      NormalCdf((half_width_px - d) * inv) - NormalCdf((-half_width_px - d) * inv);
+  const double along = NormalCdf(t * inv) - NormalCdf((t - len) * inv);
+  return across * along;
+}
+
 BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
                             const BeadDetectorOptions& opt) {
   ARTIFACE_CHECK(bgr.type() == CV_8UC3);
@@ -407,9 +425,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int x = 0; x < w; ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
-      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(
-          coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
-                   : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+      cover[static_cast<size_t>(y * w + x)] =
+          static_cast<float>(coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
+                                      : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
   const int ri = static_cast<int>(std::floor(r0));
@@ -460,6 +478,27 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     if (sw > 0) c = Eigen::Vector2d(sx / sw, sy / sw);
   }
 
+  // The bars beside the bead (BeadPrior::bars), leaving its centre: their blurred coverage per
+  // pixel, a term of the background model of its own level.
+  std::vector<float> bar_cover;
+  const bool bars = !prior.bars.empty();
+  if (bars) {
+    bar_cover.assign(static_cast<size_t>(w * h), 0.0f);
+    const Eigen::Vector2d centre = c + Eigen::Vector2d(window.x, window.y);
+    for (ImageStripe stripe : prior.bars) {
+      stripe.from_px = centre;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          float& a = bar_cover[static_cast<size_t>(y * w + x)];
+          a = std::min(1.0f,
+                       a + static_cast<float>(stripe.Coverage(
+                               Eigen::Vector2d(window.x + x, window.y + y), opt.edge_sigma_px)));
+        }
+    }
+  }
+  auto bar_at = [&](int x, int y) {
+    return bars ? static_cast<double>(bar_cover[static_cast<size_t>(y * w + x)]) : 0.0;
+  };
   // 3. The local background: a plane per channel (brightness along the bead's colour, and the
   // two chroma channels) on the ring around the bead, with one pass of outlier rejection
   // (neighbouring features, freckles).
@@ -471,7 +510,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   };
   const double ring_in = r0 + opt.ring_gap_px, ring_out = ring_in + opt.ring_width_px;
   struct RingPixel {
-    double dx, dy;
+    double dx, dy, bar;
     Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
   };
   std::vector<RingPixel> ring;
@@ -480,28 +519,35 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       const double dx = x - c.x(), dy = y - c.y();
       const double d2 = dx * dx + dy * dy;
       if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
-      ring.push_back({dx, dy, Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
+      ring.push_back({dx, dy, bar_at(x, y),
+                      Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
     }
   if (ring.size() < 12) {
     out.status = BeadStatus::kOutside;
     return out;
   }
-  Eigen::Matrix3d plane = Eigen::Matrix3d::Zero();  // column k: channel k = (gx, gy, value)
+  // Column k: channel k = (gx, gy, value, the bars' level).
+  Eigen::Matrix<double, 4, 3> plane = Eigen::Matrix<double, 4, 3>::Zero();
   std::vector<char> use(ring.size(), 1);
   for (int pass = 0; pass < 2; ++pass) {
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Matrix3d atb = Eigen::Matrix3d::Zero();
+    Eigen::Matrix4d ata = Eigen::Matrix4d::Zero();
+    Eigen::Matrix<double, 4, 3> atb = Eigen::Matrix<double, 4, 3>::Zero();
     for (size_t i = 0; i < ring.size(); ++i) {
       if (!use[i]) continue;
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      const Eigen::Vector4d a(ring[i].dx, ring[i].dy, 1, ring[i].bar);
       ata += a * a.transpose();
       atb += a * ring[i].q.transpose();
     }
-    plane = ata.ldlt().solve(atb);
+    if (bars && ata(3, 3) > 1.0) {
+      plane = ata.ldlt().solve(atb);
+    } else {
+      plane.topRows<3>() = ata.topLeftCorner<3, 3>().ldlt().solve(atb.topRows<3>());
+      plane.row(3).setZero();
+    }
     if (pass == 1) break;
     std::vector<double> res(ring.size());
     for (size_t i = 0; i < ring.size(); ++i) {
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      const Eigen::Vector4d a(ring[i].dx, ring[i].dy, 1, ring[i].bar);
       res[i] = (ring[i].q - plane.transpose() * a).norm();
     }
     std::vector<double> tmp = res;
@@ -518,7 +564,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     std::vector<double> r2;
     for (size_t i = 0; i < ring.size(); ++i) {
       if (!use[i]) continue;
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+      const Eigen::Vector4d a(ring[i].dx, ring[i].dy, 1, ring[i].bar);
       r2.push_back((ring[i].q - plane.transpose() * a).tail<2>().norm());
     }
     if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
@@ -556,7 +602,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       const double dx = x - c.x(), dy = y - c.y();
       const double d2 = dx * dx + dy * dy;
       if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
-      const Eigen::Vector3d a(dx, dy, 1);
+      const Eigen::Vector4d a(dx, dy, 1, bar_at(x, y));
       const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
       const double level = chroma_bg.norm();
       const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
@@ -590,8 +636,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
     const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
     return sphere_measurement(
-        FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
-                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view),
+        FitShadedSphere(bgr, window, wdir, plane.col(0).head<3>(), start, rs, opt.blur_sigma_px,
+                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view,
+                        bars ? &bar_cover : nullptr, plane(3, 0)),
         start, false);
   };
   if (prior.light_in_view && prior.light_in_view->z() < 0 &&
@@ -604,8 +651,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
     // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
     // rim, as in the mirror's view) biases it toward the light.
-    const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
-                                        opt.specular_exponent, opt.sphere_iterations);
+    const SphereFit s = FitShadedSphere(
+        bgr, window, wdir, plane.col(0).head<3>(), c, r0, opt.blur_sigma_px, opt.specular_exponent,
+        opt.sphere_iterations, std::nullopt, bars ? &bar_cover : nullptr, plane(3, 0));
     if (s.front_lit) {
       if (auto b = sphere_measurement(s, c, true)) return *b;
     }
@@ -730,8 +778,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   // fraction.
   // (Not before a refinement by the shading with a known lamp: that fit has no such bound of
   // its own, and on the face's outline it then takes beads the fraction would refuse.)
-  const bool ring_is_noise = !prior.light_in_view &&
-                             chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
+  const bool ring_is_noise =
+      !prior.light_in_view && chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
   const bool rms_ok = rms <= opt.max_rms_residual ||
                       (ring_is_noise && rms * std::max(1.0, out.contrast_grey) <=
                                             opt.max_rms_noise_ratio * opt.image_noise_grey);

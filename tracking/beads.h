@@ -14,6 +14,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
@@ -58,6 +59,15 @@ struct BeadDetectorOptions {
   double highlight_sigma_px = 0.7;
 };
 
+/// A straight band of the image: the points within `half_width_px` of the segment.
+struct ImageStripe {
+  Eigen::Vector2d from_px = Eigen::Vector2d::Zero(), to_px = Eigen::Vector2d::Zero();
+  double half_width_px = 0;
+  /// The share of the pixel at `p` the band covers, its edges (and ends) blurred by a
+  /// Gaussian of `sigma_px`.
+  double Coverage(const Eigen::Vector2d& p, double sigma_px) const;
+};
+
 /// What is known of a bead before measuring it.
 struct BeadPrior {
   Eigen::Vector2d predicted_px = Eigen::Vector2d::Zero();
@@ -77,6 +87,11 @@ struct BeadPrior {
   /// The radius the shaded fit holds when light_in_view is given, if it differs from
   /// radius_px (0: radius_px), e.g. from the bead's diameter and its depth.
   double shaded_radius_px = 0;
+  /// Straight bars of another object over the background next to the bead, whose place is
+  /// known: the splint's arms leaving a splint marker. The local background takes them in as
+  /// a blurred band of a level of its own (fitted on the ring with the plane), so that the
+  /// outline's fit sees bead against bar where the bar meets the bead.
+  std::vector<ImageStripe> bars;
 };
 
 enum class BeadStatus {

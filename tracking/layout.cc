@@ -92,6 +92,31 @@ TrackingLayout TrackingLayoutFromJson(const std::string& text, const std::string
       throw InputError(file + ": field 'references' must hold exactly 3 markers");
     if (group("splint", MarkerKind::kSplint, splint) < 3)
       throw InputError(file + ": field 'splint' must hold at least 3 markers");
+    if (j.contains("splint_arm_width_mm")) {
+      if (!j["splint_arm_width_mm"].is_number() || !(j["splint_arm_width_mm"].get<double>() >= 0))
+        throw InputError(file + ": field 'splint_arm_width_mm' must be a number >= 0");
+      layout.splint_arm_width_mm = j["splint_arm_width_mm"].get<double>();
+    }
+    if (j.contains("splint_arms")) {
+      if (!j["splint_arms"].is_array())
+        throw InputError(file + ": field 'splint_arms' must be an array of marker-name pairs");
+      int count = 0;
+      for (const auto& arm : j["splint_arms"]) {
+        const std::string where = file + ": splint_arms[" + std::to_string(count++) + "]";
+        if (!arm.is_array() || arm.size() != 2 || !arm[0].is_string() || !arm[1].is_string())
+          throw InputError(where + " must be a pair of splint-marker names");
+        std::array<int, 2> ends{};
+        for (size_t e = 0; e < 2; ++e) {
+          ends[e] = layout.IndexOf(arm[e].get<std::string>());
+          if (ends[e] < 0 ||
+              layout.markers[static_cast<size_t>(ends[e])].kind != MarkerKind::kSplint)
+            throw InputError(where + ": '" + arm[e].get<std::string>() +
+                             "' is not a splint marker");
+        }
+        if (ends[0] == ends[1]) throw InputError(where + " joins a marker to itself");
+        layout.splint_arms.push_back(ends);
+      }
+    }
   } catch (const nlohmann::json::exception& e) {
     throw InputError(file + ": " + e.what());
   }

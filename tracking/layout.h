@@ -4,6 +4,7 @@
 // splint frame, and the beads' colours and diameter.
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -29,6 +30,11 @@ struct TrackingLayout {
   Eigen::Vector3d incisor_in_splint_mm = Eigen::Vector3d::Zero();
   Eigen::Vector3d incisor_rest_head_mm = Eigen::Vector3d::Zero();
   double bead_diameter_mm = 3.0;
+  /// The splint's frame: arms joining pairs of splint markers (indices into `markers`), of
+  /// this width. Next to a splint marker its arms lie over the background, and the bead's
+  /// measure models them (BeadPrior::bars). Optional in the file.
+  std::vector<std::array<int, 2>> splint_arms;
+  double splint_arm_width_mm = 0;
 
   /// Indices into `markers` of one kind, in file order.
   std::vector<int> IndicesOf(MarkerKind kind) const;

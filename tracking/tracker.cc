@@ -12,6 +12,23 @@
 #include "util/error.h"
 
 namespace artiface::tracking {
+namespace {
+
+// The splint's arms leaving marker `i` (BeadPrior::bars): a band to each arm's other end
+// where `other_end` knows it, as wide as the arm at the bead's image scale.
+template <class OtherEnd>
+void ArmsOf(const TrackingLayout& layout, size_t i, OtherEnd other_end, BeadPrior& prior) {
+  if (!(layout.splint_arm_width_mm > 0)) return;
+  const double half = prior.radius_px * layout.splint_arm_width_mm / layout.bead_diameter_mm;
+  for (const std::array<int, 2>& arm : layout.splint_arms) {
+    const size_t a = static_cast<size_t>(arm[0]), b = static_cast<size_t>(arm[1]);
+    if (a != i && b != i) continue;
+    const std::optional<Eigen::Vector2d> end = other_end(a == i ? b : a);
+    if (end) prior.bars.push_back({prior.predicted_px, *end, half});
+  }
+}
+
+}  // namespace
 
 bool MarkerFlags::MissingIn(int view) const {
   return detection[static_cast<size_t>(view)] != BeadStatus::kFound ||
@@ -205,6 +222,18 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       bead_opts[static_cast<size_t>(v)][i] = bead_options;
     }
   }
+  // The splint's arms beside its markers (their background model takes them in).
+  for (size_t v = 0; v < 2; ++v)
+    for (size_t i = 0; i < n; ++i) {
+      if (!out.flags[i].predicted[v] || layout_.markers[i].kind != MarkerKind::kSplint) continue;
+      ArmsOf(
+          layout_, i,
+          [&](size_t j) -> std::optional<Eigen::Vector2d> {
+            if (!out.flags[j].predicted[v]) return std::nullopt;
+            return predicted[v][j];
+          },
+          priors[v][i]);
+    }
   // Overlapping beads: not measured in that view. Those whose images overlap at rest (seen
   // edge-on, one behind the other), and those of two locked-on tracks predicted closer than
   // their radii's sum. (Not through older predictions: a marker's last sighting or rest
@@ -329,7 +358,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       t.head_frame = frame;
       t.anchors.clear();
       for (size_t j : neighbours_[i])
-        if (out.geometry.markers[j].valid) t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
+        if (out.geometry.markers[j].valid)
+          t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
     }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);
@@ -690,6 +720,15 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
       // splint markers' predictions bound the search (the skin beads' are stale here).
       if (by_pattern) bead_options.search_radius_px = 3.0;
+      if (m.kind == MarkerKind::kSplint) {
+        ArmsOf(
+            layout_, i,
+            [&](size_t j) -> std::optional<Eigen::Vector2d> {
+              if (measured(j, v)) return out.beads[j][v].centre_px;
+              return px_of[v][j];
+            },
+            prior);
+      }
       for (size_t j = 0; j < n; ++j) {
         if (j == i || !out.flags[j].predicted[v]) continue;
         if (by_pattern && layout_.markers[j].kind != MarkerKind::kSplint) continue;

@@ -69,6 +69,20 @@ TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
       // Without a known light, the shaded fit may stand in for low chroma only where the
       // light is on the camera's side (the front view).
       prior.shaded_fit = v == 0;
+      // A splint marker: the splint's arms leaving it, toward the other ends' predictions (as
+      // the tracker gives them).
+      for (const auto& arm : layout.splint_arms) {
+        for (size_t e = 0; e < 2; ++e) {
+          if (layout.splint[static_cast<size_t>(arm[e])].name != p.name) continue;
+          const std::string& other = layout.splint[static_cast<size_t>(arm[1 - e])].name;
+          for (const synth::PointTruth& q : truth.points) {
+            if (q.name != other) continue;
+            prior.bars.push_back(
+                {prior.predicted_px, q.image_px[v] + Eigen::Vector2d(offset(rng), offset(rng)),
+                 prior.radius_px * layout.splint_arm_width_mm / layout.bead_diameter_mm});
+          }
+        }
+      }
       return prior;
     };
     if (f == 0) {  // the lamp of each view, from the beads found by their outline alone
@@ -151,12 +165,12 @@ TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
   std::printf("  (%d crowded bead images left out: touching another bead; ours %.4f px on them)\n",
               crowded, crowded_rms.Value());
   ASSERT_GT(total, 400);
-  // What this detector reaches today (the target is 0.05 px with every bead found;
-  // see docs/tracking.md).
+  // The bound, 0.05 px, over the beads measured. (Not every bead is: the profile
+  // view's beads on the face's outline are refused, see docs/tracking.md.)
   EXPECT_LE(rejected, total * 3 / 10);
-  EXPECT_LE(ours.Value(), 0.065);
-  EXPECT_LE(ours_view[0].Value(), 0.05);
-  EXPECT_LE(ours_view[1].Value(), 0.09);
+  EXPECT_LE(ours.Value(), 0.05);
+  EXPECT_LE(ours_view[0].Value(), 0.04);
+  EXPECT_LE(ours_view[1].Value(), 0.065);
   EXPECT_LT(ours.Value(), 0.7 * chroma.Value());
   EXPECT_LT(ours.Value(), 0.1 * moments.Value());
   EXPECT_LT(ours.Value(), 0.2 * blobs.Value());
@@ -194,6 +208,51 @@ TEST(Beads, SilhouetteIsUnbiasedByShadingOnFlatBackground) {
       ours.Value(), moments.Value());
   EXPECT_LE(ours.Value(), 0.05);
   EXPECT_GT(moments.Value(), 4 * ours.Value());
+}
+
+// A splint marker sits on the splint's grey arms. Left out of the background model, an arm
+// beside the bead pulls its fitted centre away from it; modelled as a band of its own level
+// (BeadPrior::bars, where the arm leaves the bead), it does not.
+TEST(Beads, TheSplintsArmBesideAMarkerDoesNotPullItsCentre) {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const cv::Vec3b yellow(40, 200, 240);
+  Rms with_bars, without;
+  for (const Eigen::Vector3d& light : {Eigen::Vector3d(-0.3, -0.4, -0.86).normalized(),
+                                      Eigen::Vector3d(0.75, -0.3, 0.6).normalized()}) {
+    for (int t = 0; t < 30; ++t) {
+      const double radius = 2.2 + 0.8 * (u(rng) + 0.5);
+      cv::Mat img(48, 48, CV_8UC3, cv::Scalar(58, 60, 64));
+      const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
+      const double angle = 2 * M_PI * (u(rng) + 0.5);
+      const Eigen::Vector2d far = c + 30 * Eigen::Vector2d(std::cos(angle), std::sin(angle));
+      const double arm_px = 2 * radius * 1.6 / 3.0;  // an arm of 1.6 mm by a bead of 3 mm
+      constexpr int kShift = 4;
+      auto fixed = [](const Eigen::Vector2d& p) {
+        return cv::Point(static_cast<int>(std::lround(p.x() * (1 << kShift))),
+                         static_cast<int>(std::lround(p.y() * (1 << kShift))));
+      };
+      cv::line(img, fixed(c), fixed(far), cv::Scalar(85, 88, 92),
+               std::max(1, static_cast<int>(std::lround(arm_px))), cv::LINE_AA, kShift);
+      synth::DrawBead(img, c, radius, yellow, light, 4);
+      synth::ApplyBlur(img, 0.6);
+      synth::AddSensorNoiseExact(img, 2.0, static_cast<uint64_t>(100 + t));
+      BeadPrior prior;
+      prior.predicted_px = c + Eigen::Vector2d(0.6 * u(rng), 0.6 * u(rng));
+      prior.radius_px = radius;
+      prior.colour_bgr = cv::Vec3d(yellow[0], yellow[1], yellow[2]);
+      const BeadMeasurement plain = MeasureBead(img, prior);
+      prior.bars.push_back({prior.predicted_px, far, 0.5 * arm_px});
+      const BeadMeasurement modelled = MeasureBead(img, prior);
+      ASSERT_TRUE(modelled.found()) << "trial " << t << ": " << BeadStatusName(modelled.status);
+      with_bars.Add(modelled.centre_px - c);
+      if (plain.found()) without.Add(plain.centre_px - c);
+    }
+  }
+  std::printf("a splint marker beside its arm: %.4f px with the arm modelled, %.4f px without\n",
+              with_bars.Value(), without.Value());
+  EXPECT_LE(with_bars.Value(), 0.07);
+  EXPECT_LT(with_bars.Value(), 0.5 * without.Value());
 }
 
 TEST(Beads, FlagsAWindowWithoutABead) {

@@ -56,6 +56,28 @@ TEST(Layout, ReadsTheSynthLayoutAndNamesBadFields) {
   EXPECT_EQ(layout.IndicesOf(MarkerKind::kSplint).size(), synth_layout.splint.size());
   EXPECT_EQ(layout.IndexOf("ref2"), static_cast<int>(synth_layout.skin.size()) + 1);
   EXPECT_LT((layout.incisor_in_splint_mm - synth_layout.incisor_in_splint_mm).norm(), 1e-12);
+  // The splint's arms, by marker name in the file, as marker indices here.
+  ASSERT_EQ(layout.splint_arms.size(), synth_layout.splint_arms.size());
+  for (size_t a = 0; a < layout.splint_arms.size(); ++a)
+    for (size_t e = 0; e < 2; ++e)
+      EXPECT_EQ(layout.markers[static_cast<size_t>(layout.splint_arms[a][e])].name,
+                synth_layout.splint[static_cast<size_t>(synth_layout.splint_arms[a][e])].name);
+  EXPECT_DOUBLE_EQ(layout.splint_arm_width_mm, synth_layout.splint_arm_width_mm);
+  {
+    std::string text = synth::BeadLayoutToJson(synth_layout);
+    const size_t at = text.find("\"splint3\"", text.find("\"splint_arms\""));
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, 9, "\"skin04\"");
+    try {
+      TrackingLayoutFromJson(text, "arms.json");
+      FAIL() << "expected InputError";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("arms.json: splint_arms[1]"), std::string::npos)
+          << e.what();
+      EXPECT_NE(std::string(e.what()).find("'skin04' is not a splint marker"), std::string::npos)
+          << e.what();
+    }
+  }
   try {
     TrackingLayoutFromJson(R"({"format": "artiface-bead-layout", "bead_diameter_mm": 3})",
                            "bad.json");
@@ -106,9 +128,8 @@ GeometryErrors RunGeometry(const char* what, bool render, Measure measure,
         if (p.visible[v]) images[i].image_px[v] = measure(scene, bgr, p, layout.markers[i], v);
       }
     }
-    const FrameGeometry g =
-        ComputeFrameGeometry(cameras, layout, images, {},
-                             expected_pose && previous_pose ? &*previous_pose : nullptr);
+    const FrameGeometry g = ComputeFrameGeometry(
+        cameras, layout, images, {}, expected_pose && previous_pose ? &*previous_pose : nullptr);
     previous_pose = truth.world_from_head;
     ++e.n_frames;
     for (size_t i = 0; i < layout.markers.size(); ++i) {
@@ -241,13 +262,13 @@ TEST(FrameGeometry, HeadFromTwoReferencesAndTheThirdsRay) {
     }
   }
   auto drop_ref2_profile = [&](double front_offset_px) {
-    return [front_offset_px](const synth::SceneRenderer&, const cv::Mat&,
-                             const synth::PointTruth& p, const MarkerSpec&,
-                             int v) -> std::optional<Eigen::Vector2d> {
-      if (p.name != "ref2") return p.image_px[v];
-      if (v == 1) return std::nullopt;
-      return p.image_px[v] + Eigen::Vector2d(front_offset_px, 0);
-    };
+    return
+        [front_offset_px](const synth::SceneRenderer&, const cv::Mat&, const synth::PointTruth& p,
+                          const MarkerSpec&, int v) -> std::optional<Eigen::Vector2d> {
+          if (p.name != "ref2") return p.image_px[v];
+          if (v == 1) return std::nullopt;
+          return p.image_px[v] + Eigen::Vector2d(front_offset_px, 0);
+        };
   };
   const GeometryErrors wrong =
       RunGeometry("ref2 front image on another bead", false, drop_ref2_profile(12), true);
