@@ -99,6 +99,8 @@ TEST(Layout, BeadsSitOnTheSkinAndRoundTripThroughJson) {
   ASSERT_EQ(back.skin.size(), 32u);
   EXPECT_LT((back.skin[7].rest_head_mm - layout.skin[7].rest_head_mm).norm(), 1e-9);
   EXPECT_EQ(back.splint[2].name, "splint3");
+  EXPECT_EQ(back.splint_arms, layout.splint_arms);
+  EXPECT_DOUBLE_EQ(back.splint_arm_width_mm, layout.splint_arm_width_mm);
   try {
     BeadLayoutFromJson("{\"format\": \"artiface-bead-layout\"}", "my_beads.json");
     FAIL();
