@@ -365,15 +365,15 @@ const char* BeadStatusName(BeadStatus status) {
 BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
                             const BeadDetectorOptions& opt) {
   ARTIFACE_CHECK(bgr.type() == CV_8UC3);
-  BeadMeasurement out;
+  BeadMeasurement early;
   const double r0 = prior.radius_px;
   ARTIFACE_CHECK(r0 > 0.5);
   const double ring_outer = r0 + opt.ring_gap_px + opt.ring_width_px;
   const double half = opt.search_radius_px + ring_outer + 1;
   const cv::Rect window = SearchWindow(bgr, prior, half);
   if (window.area() == 0) {
-    out.status = BeadStatus::kOutside;
-    return out;
+    early.status = BeadStatus::kOutside;
+    return early;
   }
   const ChromaBasis basis = BasisOrthogonalTo(prior.colour_bgr);
   const ChromaPatch patch = ProjectPatch(bgr, window, basis);
@@ -407,9 +407,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int x = 0; x < w; ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
-      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(
-          coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
-                   : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+      cover[static_cast<size_t>(y * w + x)] =
+          static_cast<float>(coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
+                                      : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
   const int ri = static_cast<int>(std::floor(r0));
@@ -418,7 +418,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int dx = -ri; dx <= ri; ++dx)
       if (dx * dx + dy * dy <= r0 * r0) disc.push_back(dy * w + dx);
   double best = -1;
-  int best_x = 0, best_y = 0;
+  int coarse_x = 0, coarse_y = 0;
   const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
   const int px = static_cast<int>(std::lround(pred.x())),
             py = static_cast<int>(std::lround(pred.y()));
@@ -433,325 +433,420 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       for (int off : disc) sum += cover[static_cast<size_t>(base + off)];
       if (sum > best) {
         best = sum;
-        best_x = cx;
-        best_y = cy;
+        coarse_x = cx;
+        coarse_y = cy;
       }
     }
   }
   if (best < opt.min_contrast_grey * static_cast<double>(disc.size())) {
-    out.status = BeadStatus::kNotFound;
-    return out;
+    early.status = BeadStatus::kNotFound;
+    return early;
   }
 
-  // 2. Sub-pixel start: the coverage centroid near the coarse centre.
-  Eigen::Vector2d c(best_x, best_y);
-  {
-    double sw = 0, sx = 0, sy = 0;
-    const int rr = ri + 1;
-    for (int y = std::max(0, best_y - rr); y <= std::min(h - 1, best_y + rr); ++y)
-      for (int x = std::max(0, best_x - rr); x <= std::min(w - 1, best_x + rr); ++x) {
-        const double d2 = (x - best_x) * (x - best_x) + (y - best_y) * (y - best_y);
-        if (d2 > (r0 + 1) * (r0 + 1)) continue;
-        const double a = cover[static_cast<size_t>(y * w + x)];
-        sw += a;
-        sx += a * x;
-        sy += a * y;
-      }
-    if (sw > 0) c = Eigen::Vector2d(sx / sw, sy / sw);
-  }
+  // 2.-5. The fit from a coarse centre, its sub-pixel start the centroid of `weights` there.
+  auto measure_from = [&](int best_x, int best_y, const std::vector<float>& weights,
+                          bool robust) -> BeadMeasurement {
+    BeadMeasurement out;
+    // 2. Sub-pixel start: the centroid of the weights near the coarse centre.
+    Eigen::Vector2d c(best_x, best_y);
+    {
+      double sw = 0, sx = 0, sy = 0;
+      const int rr = ri + 1;
+      for (int y = std::max(0, best_y - rr); y <= std::min(h - 1, best_y + rr); ++y)
+        for (int x = std::max(0, best_x - rr); x <= std::min(w - 1, best_x + rr); ++x) {
+          const double d2 = (x - best_x) * (x - best_x) + (y - best_y) * (y - best_y);
+          if (d2 > (r0 + 1) * (r0 + 1)) continue;
+          const double a = weights[static_cast<size_t>(y * w + x)];
+          sw += a;
+          sx += a * x;
+          sy += a * y;
+        }
+      if (sw > 0) c = Eigen::Vector2d(sx / sw, sy / sw);
+    }
 
-  // 3. The local background: a plane per channel (brightness along the bead's colour, and the
-  // two chroma channels) on the ring around the bead, with one pass of outlier rejection
-  // (neighbouring features, freckles).
-  const Eigen::Vector3d wdir =
-      Eigen::Vector3d(prior.colour_bgr[0], prior.colour_bgr[1], prior.colour_bgr[2]).normalized();
-  auto alpha_at = [&](int x, int y) {
-    const uchar* px_ptr = bgr.ptr<uchar>(window.y + y) + 3 * (window.x + x);
-    return wdir.x() * px_ptr[0] + wdir.y() * px_ptr[1] + wdir.z() * px_ptr[2];
-  };
-  const double ring_in = r0 + opt.ring_gap_px, ring_out = ring_in + opt.ring_width_px;
-  struct RingPixel {
-    double dx, dy;
-    Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
-  };
-  std::vector<RingPixel> ring;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const double dx = x - c.x(), dy = y - c.y();
-      const double d2 = dx * dx + dy * dy;
-      if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
-      ring.push_back({dx, dy, Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
-    }
-  if (ring.size() < 12) {
-    out.status = BeadStatus::kOutside;
-    return out;
-  }
-  Eigen::Matrix3d plane = Eigen::Matrix3d::Zero();  // column k: channel k = (gx, gy, value)
-  std::vector<char> use(ring.size(), 1);
-  for (int pass = 0; pass < 2; ++pass) {
-    Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
-    Eigen::Matrix3d atb = Eigen::Matrix3d::Zero();
-    for (size_t i = 0; i < ring.size(); ++i) {
-      if (!use[i]) continue;
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
-      ata += a * a.transpose();
-      atb += a * ring[i].q.transpose();
-    }
-    plane = ata.ldlt().solve(atb);
-    if (pass == 1) break;
-    std::vector<double> res(ring.size());
-    for (size_t i = 0; i < ring.size(); ++i) {
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
-      res[i] = (ring[i].q - plane.transpose() * a).norm();
-    }
-    std::vector<double> tmp = res;
-    const double limit = std::max(6.0, 3.0 * 1.4826 * Median(tmp));
-    size_t kept = 0;
-    for (size_t i = 0; i < ring.size(); ++i) kept += (use[i] = res[i] <= limit);
-    if (kept < 12) break;
-  }
-  const Eigen::Vector2d c_start = c;
-  // The ring's spread about its plane in chroma (grey levels, per channel): the scale of the
-  // band residuals the coloured beads' fit down-weights (below).
-  double chroma_scale = 1.0;
-  {
-    std::vector<double> r2;
-    for (size_t i = 0; i < ring.size(); ++i) {
-      if (!use[i]) continue;
-      const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
-      r2.push_back((ring[i].q - plane.transpose() * a).tail<2>().norm());
-    }
-    if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
-  }
-  out.ring_noise_grey = chroma_scale;
-
-  auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
-    double s = 0;
-    int k = 0;
+    // 3. The local background: a plane per channel (brightness along the bead's colour, and the
+    // two chroma channels) on the ring around the bead, with one pass of outlier rejection
+    // (neighbouring features, freckles).
+    const Eigen::Vector3d wdir =
+        Eigen::Vector3d(prior.colour_bgr[0], prior.colour_bgr[1], prior.colour_bgr[2]).normalized();
+    auto alpha_at = [&](int x, int y) {
+      const uchar* px_ptr = bgr.ptr<uchar>(window.y + y) + 3 * (window.x + x);
+      return wdir.x() * px_ptr[0] + wdir.y() * px_ptr[1] + wdir.z() * px_ptr[2];
+    };
+    const double ring_in = r0 + opt.ring_gap_px, ring_out = ring_in + opt.ring_width_px;
+    struct RingPixel {
+      double dx, dy;
+      Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
+    };
+    std::vector<RingPixel> ring;
     for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x)
-        if (std::hypot(x - centre.x(), y - centre.y()) < 0.6 * r0) {
-          s += alpha_at(x, y);
-          ++k;
+      for (int x = 0; x < w; ++x) {
+        const double dx = x - c.x(), dy = y - c.y();
+        const double d2 = dx * dx + dy * dy;
+        if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
+        ring.push_back({dx, dy, Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
+      }
+    if (ring.size() < 12) {
+      out.status = BeadStatus::kOutside;
+      return out;
+    }
+    Eigen::Matrix3d plane = Eigen::Matrix3d::Zero();  // column k: channel k = (gx, gy, value)
+    std::vector<char> use(ring.size(), 1);
+    // The second start's ring (robust): pixels whose chroma is far from the ring's median
+    // chroma off the segment from the bead (no chroma) to it (the painted lips, another
+    // bead's highlight) are set aside first; those of less chroma (an occluder) are kept.
+    const double robust_gate =
+        4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
+    if (robust) {
+      std::vector<double> m1, m2;
+      for (const RingPixel& rp : ring) {
+        m1.push_back(rp.q.y());
+        m2.push_back(rp.q.z());
+      }
+      const Eigen::Vector2d median(Median(m1), Median(m2));
+      const double level = median.norm();
+      size_t kept = 0;
+      for (size_t i = 0; i < ring.size(); ++i) {
+        const Eigen::Vector2d q = ring[i].q.tail<2>();
+        const double along = level > 1e-6 ? q.dot(median) / level : 0.0;
+        const double across =
+            level > 1e-6 ? std::abs(q.x() * median.y() - q.y() * median.x()) / level : 0.0;
+        kept += (use[i] = across <= robust_gate && along <= level + robust_gate &&
+                          along >= -robust_gate);
+      }
+      if (kept < 12) return early;
+    }
+    for (int pass = 0; pass < 2; ++pass) {
+      Eigen::Matrix3d ata = Eigen::Matrix3d::Zero();
+      Eigen::Matrix3d atb = Eigen::Matrix3d::Zero();
+      for (size_t i = 0; i < ring.size(); ++i) {
+        if (!use[i]) continue;
+        const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+        ata += a * a.transpose();
+        atb += a * ring[i].q.transpose();
+      }
+      plane = ata.ldlt().solve(atb);
+      if (pass == 1) break;
+      std::vector<double> res(ring.size());
+      for (size_t i = 0; i < ring.size(); ++i) {
+        const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+        res[i] = (ring[i].q - plane.transpose() * a).norm();
+      }
+      std::vector<double> tmp = res;
+      const double limit = std::max(6.0, 3.0 * 1.4826 * Median(tmp));
+      size_t kept = 0;
+      for (size_t i = 0; i < ring.size(); ++i) kept += (use[i] = use[i] && res[i] <= limit);
+      if (kept < 12) break;
+    }
+    const Eigen::Vector2d c_start = c;
+    // The ring's spread about its plane in chroma (grey levels, per channel): the scale of the
+    // band residuals the coloured beads' fit down-weights (below).
+    double chroma_scale = 1.0;
+    {
+      std::vector<double> r2;
+      for (size_t i = 0; i < ring.size(); ++i) {
+        if (!use[i]) continue;
+        const Eigen::Vector3d a(ring[i].dx, ring[i].dy, 1);
+        r2.push_back((ring[i].q - plane.transpose() * a).tail<2>().norm());
+      }
+      if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
+    }
+    out.ring_noise_grey = chroma_scale;
+
+    auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
+      double s = 0;
+      int k = 0;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x)
+          if (std::hypot(x - centre.x(), y - centre.y()) < 0.6 * r0) {
+            s += alpha_at(x, y);
+            ++k;
+          }
+      return k > 0 ? s / k : 0.0;
+    };
+    // 4. The edge band: per pixel, its chroma along the local background's chroma, which is
+    // (1 - A) kb |B_chroma(x)| for the blurred disc A = Phi((r - |x - c|) / sigma).
+    struct EdgePixel {
+      double x, y, s_chroma, chroma_level;
+    };
+    std::vector<EdgePixel> band;
+    // A coloured bead's highlight has the light's colour (white), not the bead's (the dichromatic
+    // reflection model: body reflection in the object's colour, surface reflection in the
+    // illuminant's), so it shows in the chroma channel: a small bright blob inside the disc, on
+    // the rim in a view lit from behind. For such beads the model has a highlight term and the
+    // band takes in the whole disc, where the highlight is.
+    const Eigen::Vector3d white = Eigen::Vector3d::Ones().normalized();
+    const bool model_highlight = opt.model_highlight && wdir.cross(white).norm() > 0.2;
+    const double band_in = model_highlight ? 0.0 : std::max(0.0, r0 - 1.6),
+                 band_out = r0 + opt.ring_gap_px;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const double dx = x - c.x(), dy = y - c.y();
+        const double d2 = dx * dx + dy * dy;
+        if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
+        const Eigen::Vector3d a(dx, dy, 1);
+        const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
+        const double level = chroma_bg.norm();
+        const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
+        // Robust: a pixel of the band mixes the bead (no chroma) and the background, so its
+        // chroma lies on the segment between them; far off it, it is another object.
+        if (robust && level > 1e-6) {
+          const double along = q.dot(chroma_bg) / level;
+          const double across = std::abs(q.x() * chroma_bg.y() - q.y() * chroma_bg.x()) / level;
+          if (across > robust_gate || along > level + robust_gate || along < -robust_gate) continue;
         }
-    return k > 0 ? s / k : 0.0;
-  };
-  // 4. The edge band: per pixel, its chroma along the local background's chroma, which is
-  // (1 - A) kb |B_chroma(x)| for the blurred disc A = Phi((r - |x - c|) / sigma).
-  struct EdgePixel {
-    double x, y, s_chroma, chroma_level;
-  };
-  std::vector<EdgePixel> band;
-  // A coloured bead's highlight has the light's colour (white), not the bead's (the dichromatic
-  // reflection model: body reflection in the object's colour, surface reflection in the
-  // illuminant's), so it shows in the chroma channel: a small bright blob inside the disc, on
-  // the rim in a view lit from behind. For such beads the model has a highlight term and the
-  // band takes in the whole disc, where the highlight is.
-  const Eigen::Vector3d white = Eigen::Vector3d::Ones().normalized();
-  const bool model_highlight = opt.model_highlight && wdir.cross(white).norm() > 0.2;
-  const double band_in = model_highlight ? 0.0 : std::max(0.0, r0 - 1.6),
-               band_out = r0 + opt.ring_gap_px;
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) {
-      const double dx = x - c.x(), dy = y - c.y();
-      const double d2 = dx * dx + dy * dy;
-      if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
-      const Eigen::Vector3d a(dx, dy, 1);
-      const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
-      const double level = chroma_bg.norm();
-      const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
-      band.push_back({static_cast<double>(x), static_cast<double>(y),
-                      level > 1e-6 ? q.dot(chroma_bg) / level : 0.0, level});
-    }
-  const Eigen::Vector3d bg_c = plane.row(2).transpose();
-  out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
-  // A shaded-sphere fit as a measurement, if it passes the checks (its core's contrast
-  // against the background too, where `need_contrast`).
-  auto sphere_measurement = [&](const SphereFit& s, const Eigen::Vector2d& start,
-                                bool need_contrast) -> std::optional<BeadMeasurement> {
-    if (!s.ok) return std::nullopt;
-    BeadMeasurement b;
-    b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
-    b.radius_px = s.radius_px;
-    b.rms_residual = s.rms;
-    b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
-    b.used_brightness = true;
-    if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
-        b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
-        b.rms_residual > opt.max_rms_residual ||
-        (b.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1)
-      return std::nullopt;
-    b.status = BeadStatus::kFound;
-    return b;
-  };
-  // With the view's lamp direction known: the shaded sphere in brightness, from `start`. (The
-  // core's contrast is not required: lit from behind, most of a white bead is as dark as the
-  // skin around it, and its lit rim carries the fit.)
-  auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
-    const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
-    return sphere_measurement(
-        FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
-                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view),
-        start, false);
-  };
-  if (prior.light_in_view && prior.light_in_view->z() < 0 &&
-      out.contrast_grey < opt.min_chroma_contrast_grey) {
-    // Too little chroma around the bead, a lamp on the camera's side: the shaded sphere with
-    // the known light, from the coarse centre (the brightest part is near the middle).
-    if (auto b = known_light_fit(c)) return *b;
-  } else if (!prior.light_in_view && prior.shaded_fit &&
-             out.contrast_grey < opt.min_chroma_contrast_grey) {
-    // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
-    // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
-    // rim, as in the mirror's view) biases it toward the light.
-    const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
-                                        opt.specular_exponent, opt.sphere_iterations);
-    if (s.front_lit) {
-      if (auto b = sphere_measurement(s, c, true)) return *b;
-    }
-  }
-  if (out.contrast_grey < opt.min_contrast_grey) {
-    out.status = BeadStatus::kNoContrast;
-    return out;
-  }
-  // Gauss-Newton on (cx, cy, r, kb), chroma channel only: the bead's body has no chroma
-  // whatever its shading, so this edge is unbiased. With the highlight term, also on its
-  // height and centre (hs, hx, hy): a blurred spot of fixed spread, hs >= 0.
-  const double inv_sigma = 1.0 / opt.edge_sigma_px;
-  double r = r0, kb = 1, rms = 0;
-  double hs = 0;
-  Eigen::Vector2d hc = c;
-  const double h_inv_var = 1.0 / (opt.highlight_sigma_px * opt.highlight_sigma_px);
-  if (model_highlight) {  // start at the band's largest excess over the no-highlight model
-    double best_excess = 0;
-    for (const EdgePixel& e : band) {
-      const double d = std::hypot(e.x - c.x(), e.y - c.y());
-      if (d > r0) continue;
-      const double excess = e.s_chroma - (1 - NormalCdf((r0 - d) * inv_sigma)) * e.chroma_level;
-      if (excess > best_excess) {
-        best_excess = excess;
-        hc = Eigen::Vector2d(e.x, e.y);
+        band.push_back({static_cast<double>(x), static_cast<double>(y),
+                        level > 1e-6 ? q.dot(chroma_bg) / level : 0.0, level});
+      }
+    const Eigen::Vector3d bg_c = plane.row(2).transpose();
+    out.contrast_grey = bg_c.tail<2>().norm();  // the background's chroma against the bead
+    // A shaded-sphere fit as a measurement, if it passes the checks (its core's contrast
+    // against the background too, where `need_contrast`).
+    auto sphere_measurement = [&](const SphereFit& s, const Eigen::Vector2d& start,
+                                  bool need_contrast) -> std::optional<BeadMeasurement> {
+      if (!s.ok) return std::nullopt;
+      BeadMeasurement b;
+      b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
+      b.radius_px = s.radius_px;
+      b.rms_residual = s.rms;
+      b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
+      b.used_brightness = true;
+      if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
+          b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
+          b.rms_residual > opt.max_rms_residual ||
+          (b.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1)
+        return std::nullopt;
+      b.status = BeadStatus::kFound;
+      return b;
+    };
+    // With the view's lamp direction known: the shaded sphere in brightness, from `start`. (The
+    // core's contrast is not required: lit from behind, most of a white bead is as dark as the
+    // skin around it, and its lit rim carries the fit.)
+    auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
+      const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
+      return sphere_measurement(
+          FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
+                          opt.specular_exponent, opt.sphere_iterations, prior.light_in_view),
+          start, false);
+    };
+    if (prior.light_in_view && prior.light_in_view->z() < 0 &&
+        out.contrast_grey < opt.min_chroma_contrast_grey) {
+      // Too little chroma around the bead, a lamp on the camera's side: the shaded sphere with
+      // the known light, from the coarse centre (the brightest part is near the middle).
+      if (auto b = known_light_fit(c)) return *b;
+    } else if (!prior.light_in_view && prior.shaded_fit &&
+               out.contrast_grey < opt.min_chroma_contrast_grey) {
+      // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
+      // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
+      // rim, as in the mirror's view) biases it toward the light.
+      const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
+                                          opt.specular_exponent, opt.sphere_iterations);
+      if (s.front_lit) {
+        if (auto b = sphere_measurement(s, c, true)) return *b;
       }
     }
-    hs = best_excess;
-  }
-  bool ok = true;
-  double inlier_fraction = 1;
-  // One Gauss-Newton run with N parameters (4: the disc; 7: and the highlight), in fixed-size
-  // matrices (the 4-parameter case runs for most beads and is the one to keep fast).
-  auto gauss_newton = [&]<int N>(std::integral_constant<int, N>) {
-    using Vec = Eigen::Matrix<double, N, 1>;
-    using Mat = Eigen::Matrix<double, N, N>;
-    for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
-      Mat jtj = Mat::Zero();
-      Vec jtr = Vec::Zero();
-      double ss = 0, sw = 0;
-      // Coloured beads (the splint's): a one-sided Tukey biweight. Pixels with far more chroma
-      // than the model are another object over the background (the splint's grey bar, teeth
-      // or the mouth behind it) and get no weight; less chroma is bead-like and keeps its
-      // weight, so that a neighbouring bead still breaks the fit. Wide at first (the start may
-      // be a pixel off), then at the noise's scale. White skin beads: plain least squares.
-      const double tukey =
-          std::max(4.685 * chroma_scale, (it < 2 ? 0.5 : 0.25) * std::max(1.0, out.contrast_grey));
+    if (out.contrast_grey < opt.min_contrast_grey) {
+      out.status = BeadStatus::kNoContrast;
+      return out;
+    }
+    // Gauss-Newton on (cx, cy, r, kb), chroma channel only: the bead's body has no chroma
+    // whatever its shading, so this edge is unbiased. With the highlight term, also on its
+    // height and centre (hs, hx, hy): a blurred spot of fixed spread, hs >= 0.
+    const double inv_sigma = 1.0 / opt.edge_sigma_px;
+    double r = r0, kb = 1, rms = 0;
+    double hs = 0;
+    Eigen::Vector2d hc = c;
+    const double h_inv_var = 1.0 / (opt.highlight_sigma_px * opt.highlight_sigma_px);
+    if (model_highlight) {  // start at the band's largest excess over the no-highlight model
+      double best_excess = 0;
       for (const EdgePixel& e : band) {
-        const double dx = e.x - c.x(), dy = e.y - c.y();
-        const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
-        const double z = (r - d) * inv_sigma;
-        const double a = NormalCdf(z);
-        const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
-        double model = (1 - a) * kb * e.chroma_level;
-        const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
-        Vec j;
-        j(0) = g * dx / d;
-        j(1) = g * dy / d;
-        j(2) = g;
-        j(3) = (1 - a) * e.chroma_level;
-        if constexpr (N == 7) {
-          const double hx = e.x - hc.x(), hy = e.y - hc.y();
-          const double spot = std::exp(-0.5 * (hx * hx + hy * hy) * h_inv_var);
-          model += hs * spot;
-          j(4) = spot;
-          j(5) = hs * spot * hx * h_inv_var;
-          j(6) = hs * spot * hy * h_inv_var;
+        const double d = std::hypot(e.x - c.x(), e.y - c.y());
+        if (d > r0) continue;
+        const double excess = e.s_chroma - (1 - NormalCdf((r0 - d) * inv_sigma)) * e.chroma_level;
+        if (excess > best_excess) {
+          best_excess = excess;
+          hc = Eigen::Vector2d(e.x, e.y);
         }
-        const double res = e.s_chroma - model;
-        double wt = 1;
-        if (model_highlight) {
-          const double u = std::max(0.0, res) / tukey;
-          if (u >= 1) continue;
-          wt = (1 - u * u) * (1 - u * u);
-        }
-        jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j, wt);
-        jtr += wt * j * res;
-        ss += wt * res * res;
-        sw += wt;
       }
-      inlier_fraction = sw / static_cast<double>(band.size());
-      if (sw < 6) {
-        ok = false;
-        break;
-      }
-      rms = std::sqrt(ss / sw) / std::max(1.0, out.contrast_grey);
-      if constexpr (N == 7) {
-        // Marquardt damping on the highlight's centre: undetermined while hs is near 0.
-        for (int k = 5; k < 7; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
-      }
-      const Vec step = jtj.template selfadjointView<Eigen::Lower>().ldlt().solve(jtr);
-      if (!step.allFinite()) {
-        ok = false;
-        break;
-      }
-      c += step.template head<2>();
-      r += step(2);
-      kb += step(3);
-      if constexpr (N == 7) {
-        hs = std::max(0.0, hs + step(4));
-        hc += step.template segment<2>(5);
-        if ((hc - c).norm() > r) hc = c + (hc - c).normalized() * r;  // the spot is on the bead
-      }
-      if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
-        ok = false;
-        break;
-      }
-      if (step.template head<3>().norm() < 1e-4) break;
+      hs = best_excess;
     }
-  };
-  if (model_highlight) {
-    gauss_newton(std::integral_constant<int, 7>{});
-  } else {
-    gauss_newton(std::integral_constant<int, 4>{});
-  }
-  // The residual bound: a fraction of the background's chroma, or a multiple of the view's
-  // noise (the band's residuals cannot be smaller than the image noise, which on a faint
-  // background is more than that fraction of it). Not the ring's own spread: on the face's
-  // outline half the ring is the background behind it, and that spread is large. Only where
-  // the ring itself looks like the view's noise: a ring over two surfaces (the outline, the
-  // edge of an occluder) does not show that the background is faint, and is held to the
-  // fraction.
-  // (Not before a refinement by the shading with a known lamp: that fit has no such bound of
-  // its own, and on the face's outline it then takes beads the fraction would refuse.)
-  const bool ring_is_noise = !prior.light_in_view &&
-                             chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
-  const bool rms_ok = rms <= opt.max_rms_residual ||
-                      (ring_is_noise && rms * std::max(1.0, out.contrast_grey) <=
-                                            opt.max_rms_noise_ratio * opt.image_noise_grey);
-  out.centre_px = c + Eigen::Vector2d(window.x, window.y);
-  out.radius_px = r;
-  out.rms_residual = rms;
-  const bool outline_ok = ok && inlier_fraction >= 0.6 && r >= opt.min_radius_ratio * r0 &&
-                          r <= opt.max_radius_ratio * r0 && rms_ok;
-  // With a known lamp, the shading refines the outline's centre (far more contrast in
-  // brightness than in chroma on white beads), started from it. (Not from a coarse start:
-  // the shaded fit has local minima, e.g. a disc centred on the highlight.)
-  if (prior.light_in_view && outline_ok) {
-    if (auto b = known_light_fit(c)) return *b;
-  }
-  if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
-    out.status = BeadStatus::kBadFit;
+    bool ok = true;
+    double inlier_fraction = 1;
+    // One Gauss-Newton run with N parameters (4: the disc; 7: and the highlight), in fixed-size
+    // matrices (the 4-parameter case runs for most beads and is the one to keep fast).
+    auto gauss_newton = [&]<int N>(std::integral_constant<int, N>) {
+      using Vec = Eigen::Matrix<double, N, 1>;
+      using Mat = Eigen::Matrix<double, N, N>;
+      for (int it = 0; it < opt.gauss_newton_iterations; ++it) {
+        Mat jtj = Mat::Zero();
+        Vec jtr = Vec::Zero();
+        double ss = 0, sw = 0;
+        // Coloured beads (the splint's): a one-sided Tukey biweight. Pixels with far more chroma
+        // than the model are another object over the background (the splint's grey bar, teeth
+        // or the mouth behind it) and get no weight; less chroma is bead-like and keeps its
+        // weight, so that a neighbouring bead still breaks the fit. Wide at first (the start may
+        // be a pixel off), then at the noise's scale. White skin beads: plain least squares.
+        const double tukey = std::max(4.685 * chroma_scale,
+                                      (it < 2 ? 0.5 : 0.25) * std::max(1.0, out.contrast_grey));
+        for (const EdgePixel& e : band) {
+          const double dx = e.x - c.x(), dy = e.y - c.y();
+          const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
+          const double z = (r - d) * inv_sigma;
+          const double a = NormalCdf(z);
+          const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
+          double model = (1 - a) * kb * e.chroma_level;
+          const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
+          Vec j;
+          j(0) = g * dx / d;
+          j(1) = g * dy / d;
+          j(2) = g;
+          j(3) = (1 - a) * e.chroma_level;
+          if constexpr (N == 7) {
+            const double hx = e.x - hc.x(), hy = e.y - hc.y();
+            const double spot = std::exp(-0.5 * (hx * hx + hy * hy) * h_inv_var);
+            model += hs * spot;
+            j(4) = spot;
+            j(5) = hs * spot * hx * h_inv_var;
+            j(6) = hs * spot * hy * h_inv_var;
+          }
+          const double res = e.s_chroma - model;
+          double wt = 1;
+          if (model_highlight) {
+            const double u = std::max(0.0, res) / tukey;
+            if (u >= 1) continue;
+            wt = (1 - u * u) * (1 - u * u);
+          }
+          jtj.template selfadjointView<Eigen::Lower>().rankUpdate(j, wt);
+          jtr += wt * j * res;
+          ss += wt * res * res;
+          sw += wt;
+        }
+        inlier_fraction = sw / static_cast<double>(band.size());
+        if (sw < 6) {
+          ok = false;
+          break;
+        }
+        rms = std::sqrt(ss / sw) / std::max(1.0, out.contrast_grey);
+        if constexpr (N == 7) {
+          // Marquardt damping on the highlight's centre: undetermined while hs is near 0.
+          for (int k = 5; k < 7; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
+        }
+        const Vec step = jtj.template selfadjointView<Eigen::Lower>().ldlt().solve(jtr);
+        if (!step.allFinite()) {
+          ok = false;
+          break;
+        }
+        c += step.template head<2>();
+        r += step(2);
+        kb += step(3);
+        if constexpr (N == 7) {
+          hs = std::max(0.0, hs + step(4));
+          hc += step.template segment<2>(5);
+          if ((hc - c).norm() > r) hc = c + (hc - c).normalized() * r;  // the spot is on the bead
+        }
+        if ((c - c_start).norm() > 2.0 || r < 0.3 * r0 || r > 2.5 * r0) {
+          ok = false;
+          break;
+        }
+        if (step.template head<3>().norm() < 1e-4) break;
+      }
+    };
+    if (model_highlight) {
+      gauss_newton(std::integral_constant<int, 7>{});
+    } else {
+      gauss_newton(std::integral_constant<int, 4>{});
+    }
+    // The residual bound: a fraction of the background's chroma, or a multiple of the view's
+    // noise (the band's residuals cannot be smaller than the image noise, which on a faint
+    // background is more than that fraction of it). Not the ring's own spread: on the face's
+    // outline half the ring is the background behind it, and that spread is large. Only where
+    // the ring itself looks like the view's noise: a ring over two surfaces (the outline, the
+    // edge of an occluder) does not show that the background is faint, and is held to the
+    // fraction.
+    // (Not before a refinement by the shading with a known lamp: that fit has no such bound of
+    // its own, and on the face's outline it then takes beads the fraction would refuse.)
+    const bool ring_is_noise =
+        !prior.light_in_view && chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
+    const bool rms_ok =
+        rms <= opt.max_rms_residual ||
+        (!robust && ring_is_noise &&
+         rms * std::max(1.0, out.contrast_grey) <= opt.max_rms_noise_ratio * opt.image_noise_grey);
+    out.centre_px = c + Eigen::Vector2d(window.x, window.y);
+    out.radius_px = r;
+    out.rms_residual = rms;
+    // (The second start is held to a ring as smooth as the view's noise too: an occluder's
+    // edge is a low-chroma blob as well, with the occluder in its ring.)
+    const bool outline_ok =
+        ok && inlier_fraction >= 0.6 && r >= opt.min_radius_ratio * r0 &&
+        r <= opt.max_radius_ratio * r0 && rms_ok &&
+        (!robust || (opt.image_noise_grey > 0 &&
+                     chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey));
+    // With a known lamp, the shading refines the outline's centre (far more contrast in
+    // brightness than in chroma on white beads), started from it. (Not from a coarse start:
+    // the shaded fit has local minima, e.g. a disc centred on the highlight.)
+    if (prior.light_in_view && outline_ok) {
+      if (auto b = known_light_fit(c)) return *b;
+    }
+    if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
+      out.status = BeadStatus::kBadFit;
+      return out;
+    }
+    out.status = BeadStatus::kFound;
     return out;
+  };
+  const BeadMeasurement first = measure_from(coarse_x, coarse_y, cover, false);
+  if (first.status != BeadStatus::kBadFit || coloured) return first;
+  // A white bead refused: the coarse centre may have been drawn off the bead by a neighbour
+  // that differs from the window's border in colour more than the bead does (the painted lips,
+  // an occluder's grey disc, another bead). The bead itself is a disc of low chroma (its body
+  // has none whatever its shading) surrounded by the background's: the integer centre with
+  // the largest chroma step from a ring just outside the disc to the disc, a second start.
+  std::vector<float> chroma(static_cast<size_t>(w * h));
+  for (size_t k = 0; k < chroma.size(); ++k) chroma[k] = std::hypot(patch.q1[k], patch.q2[k]);
+  const double s_in = r0 + 1, s_out = r0 + 2.5;
+  const int so = static_cast<int>(std::ceil(s_out));
+  std::vector<int> surround;
+  for (int dy = -so; dy <= so; ++dy)
+    for (int dx = -so; dx <= so; ++dx) {
+      const double d2 = dx * dx + dy * dy;
+      if (d2 >= s_in * s_in && d2 <= s_out * s_out) surround.push_back(dy * w + dx);
+    }
+  double best_step = -1, best_surround = 0;
+  std::vector<double> around_v(surround.size());
+  int step_x = -1, step_y = -1;
+  for (int cy = py - s_r; cy <= py + s_r; ++cy) {
+    for (int cx = px - s_r; cx <= px + s_r; ++cx) {
+      if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
+          opt.search_radius_px * opt.search_radius_px + 1)
+        continue;
+      if (cx - so < 0 || cy - so < 0 || cx + so >= w || cy + so >= h) continue;
+      const int base = cy * w + cx;
+      // The surround's median (the lips or an occluder may take part of it); the disc's
+      // mean, each pixel at most the surround's level.
+      for (size_t k = 0; k < surround.size(); ++k)
+        around_v[k] = chroma[static_cast<size_t>(base + surround[k])];
+      const double around = Median(around_v);
+      double in = 0;
+      for (int off : disc)
+        in += std::min(around, static_cast<double>(chroma[static_cast<size_t>(base + off)]));
+      in /= static_cast<double>(disc.size());
+      if (around - in > best_step) {
+        best_step = around - in;
+        best_surround = around;
+        step_x = cx;
+        step_y = cy;
+      }
+    }
   }
-  out.status = BeadStatus::kFound;
-  return out;
+  if (step_x < 0 || best_step < 0.5 * opt.min_contrast_grey ||
+      (step_x == coarse_x && step_y == coarse_y))
+    return first;
+  std::vector<float> dip(chroma.size());
+  for (size_t k = 0; k < chroma.size(); ++k)
+    dip[k] = static_cast<float>(std::max(0.0, best_surround - chroma[k]));
+  const BeadMeasurement second = measure_from(step_x, step_y, dip, true);
+  if (second.found()) return second;
+  return first;
 }
 
 std::optional<Eigen::Vector3d> EstimateViewLight(const cv::Mat& bgr, std::vector<BeadPrior> beads,
