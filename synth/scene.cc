@@ -13,6 +13,9 @@
 namespace artiface::synth {
 namespace {
 
+// The radius (px) of the grey disc drawn over a hidden bead.
+constexpr double kOccluderRadiusPx = 9;
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Eigen::Matrix3d RotY(double rad) {
@@ -419,6 +422,20 @@ FrameTruth SceneRenderer::Truth(int64_t frame, const FrameArticulation& articula
   }
   for (size_t i = 0; i < a.splint.size(); ++i)
     add(layout_.splint[i].name, a.splint[i], nullptr, nullptr, true);
+  // A hidden bead's occluder (the disc Render draws over it) hides whatever else it covers in
+  // that view: a point whose image centre lies under the disc.
+  for (const Occlusion& o : options_.occlusions) {
+    if (o.lost || frame < o.first_frame || frame > o.last_frame) continue;
+    const auto under = std::find_if(truth.points.begin(), truth.points.end(),
+                                    [&](const PointTruth& p) { return p.name == o.marker; });
+    if (under == truth.points.end()) continue;
+    for (int v = 0; v < 2; ++v) {
+      if ((o.view && static_cast<int>(*o.view) != v) || !under->projects[v]) continue;
+      for (PointTruth& p : truth.points)
+        if (p.projects[v] && (p.image_px[v] - under->image_px[v]).norm() < kOccluderRadiusPx)
+          p.visible[v] = false;
+    }
+  }
   return truth;
 }
 
@@ -533,7 +550,8 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
         if (o.view && static_cast<int>(*o.view) != v) continue;
         if (!p.projects[v]) continue;
         const cv::Point c(cvRound(p.image_px[v].x() * 16), cvRound(p.image_px[v].y() * 16));
-        cv::circle(bgr, c, 16 * 9, cv::Scalar(70, 75, 80), cv::FILLED, cv::LINE_AA, 4);
+        cv::circle(bgr, c, cvRound(16 * kOccluderRadiusPx), cv::Scalar(70, 75, 80), cv::FILLED,
+                   cv::LINE_AA, 4);
       }
     }
   }

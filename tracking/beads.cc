@@ -767,20 +767,28 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // its own, and on the face's outline it then takes beads the fraction would refuse.)
     const bool ring_is_noise =
         !prior.light_in_view && chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
+    // (And only within the bead's radius of the prediction: an occluder's rim, fitted as a
+    // smaller disc a few pixels off the hidden bead's prediction, passes that bound too.)
+    const bool near_prediction =
+        (c + Eigen::Vector2d(window.x, window.y) - prior.predicted_px).norm() <= r0;
     const bool rms_ok =
         rms <= opt.max_rms_residual ||
-        (!robust && ring_is_noise &&
+        (ring_is_noise && near_prediction &&
          rms * std::max(1.0, out.contrast_grey) <= opt.max_rms_noise_ratio * opt.image_noise_grey);
     out.centre_px = c + Eigen::Vector2d(window.x, window.y);
     out.radius_px = r;
     out.rms_residual = rms;
-    // (The second start is held to a ring as smooth as the view's noise too: an occluder's
-    // edge is a low-chroma blob as well, with the occluder in its ring.)
+    // (The second start confirms the predicted bead, it does not search: its fit is held
+    // within 0.75 of the radius of the prediction, to a radius within 0.8-1.2 of the prior's
+    // and to a ring as smooth as the view's noise. An occluder's edge is a low-chroma blob as
+    // well, and a bead partly under an occluder or touching the lips is measured a pixel off.)
     const bool outline_ok =
         ok && inlier_fraction >= 0.6 && r >= opt.min_radius_ratio * r0 &&
         r <= opt.max_radius_ratio * r0 && rms_ok &&
-        (!robust || (opt.image_noise_grey > 0 &&
-                     chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey));
+        (!robust ||
+         (opt.image_noise_grey > 0 && r >= 0.8 * r0 && r <= 1.2 * r0 &&
+          chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey &&
+          (c + Eigen::Vector2d(window.x, window.y) - prior.predicted_px).norm() <= 0.75 * r0));
     // With a known lamp, the shading refines the outline's centre (far more contrast in
     // brightness than in chroma on white beads), started from it. (Not from a coarse start:
     // the shaded fit has local minima, e.g. a disc centred on the highlight.)
@@ -799,10 +807,31 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   // A white bead refused: the coarse centre may have been drawn off the bead by a neighbour
   // that differs from the window's border in colour more than the bead does (the painted lips,
   // an occluder's grey disc, another bead). The bead itself is a disc of low chroma (its body
-  // has none whatever its shading) surrounded by the background's: the integer centre with
-  // the largest chroma step from a ring just outside the disc to the disc, a second start.
-  std::vector<float> chroma(static_cast<size_t>(w * h));
-  for (size_t k = 0; k < chroma.size(); ++k) chroma[k] = std::hypot(patch.q1[k], patch.q2[k]);
+  // has none whatever its shading) surrounded by the background's. Per pixel, the fraction of
+  // the border's median chroma it shows (0 on the bead, 1 on the background; a pixel whose
+  // chroma is off the segment between them, such as the lips' paint, counts as background):
+  // the integer centre with the largest step from a ring just outside the disc (its median:
+  // an occluder may take part of it) to the disc, a second start.
+  std::vector<double> b1, b2;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      if (x > 1 && y > 1 && x < w - 2 && y < h - 2) continue;
+      b1.push_back(patch.At1(x, y));
+      b2.push_back(patch.At2(x, y));
+    }
+  const Eigen::Vector2d border_chroma(Median(b1), Median(b2));
+  const double border_level = border_chroma.norm();
+  if (border_level < opt.min_contrast_grey) return first;
+  const double gate = 4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
+  std::vector<float> fraction(static_cast<size_t>(w * h));
+  for (size_t k = 0; k < fraction.size(); ++k) {
+    const Eigen::Vector2d q(patch.q1[k], patch.q2[k]);
+    const double along = q.dot(border_chroma) / border_level;
+    const double across =
+        std::abs(q.x() * border_chroma.y() - q.y() * border_chroma.x()) / border_level;
+    fraction[k] = static_cast<float>(
+        across > gate || along < -gate ? 1.0 : std::clamp(along / border_level, 0.0, 1.0));
+  }
   const double s_in = r0 + 1, s_out = r0 + 2.5;
   const int so = static_cast<int>(std::ceil(s_out));
   std::vector<int> surround;
@@ -821,14 +850,12 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
         continue;
       if (cx - so < 0 || cy - so < 0 || cx + so >= w || cy + so >= h) continue;
       const int base = cy * w + cx;
-      // The surround's median (the lips or an occluder may take part of it); the disc's
-      // mean, each pixel at most the surround's level.
       for (size_t k = 0; k < surround.size(); ++k)
-        around_v[k] = chroma[static_cast<size_t>(base + surround[k])];
+        around_v[k] = fraction[static_cast<size_t>(base + surround[k])];
       const double around = Median(around_v);
       double in = 0;
       for (int off : disc)
-        in += std::min(around, static_cast<double>(chroma[static_cast<size_t>(base + off)]));
+        in += std::min(around, static_cast<double>(fraction[static_cast<size_t>(base + off)]));
       in /= static_cast<double>(disc.size());
       if (around - in > best_step) {
         best_step = around - in;
@@ -838,12 +865,12 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       }
     }
   }
-  if (step_x < 0 || best_step < 0.5 * opt.min_contrast_grey ||
+  if (step_x < 0 || best_step * border_level < 0.5 * opt.min_contrast_grey ||
       (step_x == coarse_x && step_y == coarse_y))
     return first;
-  std::vector<float> dip(chroma.size());
-  for (size_t k = 0; k < chroma.size(); ++k)
-    dip[k] = static_cast<float>(std::max(0.0, best_surround - chroma[k]));
+  std::vector<float> dip(fraction.size());
+  for (size_t k = 0; k < fraction.size(); ++k)
+    dip[k] = static_cast<float>(std::max(0.0, best_surround - fraction[k]));
   const BeadMeasurement second = measure_from(step_x, step_y, dip, true);
   if (second.found()) return second;
   return first;

@@ -173,6 +173,43 @@ TEST(Scene, RenderingIsDeterministicAndBeadsAppearAtTheirTruth) {
   EXPECT_GT(cv::norm(a, d, cv::NORM_INF), 0);
 }
 
+// A hidden bead's occluder (a grey disc 9 px in radius) hides the other points whose image
+// centres it covers in that view: in the default rig, skin12 lies 8.8 px from skin07 in the
+// profile view.
+TEST(Scene, AnOccluderHidesThePointsItCovers) {
+  SceneOptions o;
+  const auto session = GenerateSession({"a"}, 3, 1);
+  const SceneRenderer clear(DefaultRig(), DefaultBeadLayout(), o);
+  o.occlusions.push_back({"skin07", 0, 0, false, std::nullopt});
+  const SceneRenderer occluded(DefaultRig(), DefaultBeadLayout(), o);
+  const FrameTruth before = clear.Truth(0, session[0]);
+  const FrameTruth after = occluded.Truth(0, session[0]);
+  ASSERT_EQ(before.points.size(), after.points.size());
+  const PointTruth* under = nullptr;
+  for (const auto& p : after.points)
+    if (p.name == "skin07") under = &p;
+  ASSERT_NE(under, nullptr);
+  int covered = 0;
+  for (size_t i = 0; i < after.points.size(); ++i) {
+    const PointTruth& p = after.points[i];
+    for (int v = 0; v < 2; ++v) {
+      if (!p.projects[v]) continue;
+      const bool under_disc = (p.image_px[v] - under->image_px[v]).norm() < 9;
+      if (under_disc) {
+        EXPECT_FALSE(p.visible[v]) << p.name << " view " << v;
+        covered += p.name != "skin07" && before.points[i].visible[v];
+      } else {
+        EXPECT_EQ(p.visible[v], before.points[i].visible[v]) << p.name << " view " << v;
+      }
+    }
+    if (p.name == "skin12") {
+      EXPECT_TRUE(before.points[i].visible[1]);
+      EXPECT_FALSE(p.visible[1]);
+    }
+  }
+  EXPECT_GE(covered, 1);
+}
+
 TEST(Scene, UnknownOccludedMarkerIsAnInputError) {
   SceneOptions o;
   o.occlusions.push_back({"skin99", 0, 1, false, std::nullopt});

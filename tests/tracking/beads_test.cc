@@ -212,5 +212,64 @@ TEST(Beads, FlagsAWindowWithoutABead) {
   EXPECT_EQ(MeasureBead(img, prior).status, BeadStatus::kOutside);
 }
 
+// A white bead lit from behind on dark skin (the profile view's case: chroma contrast about
+// 10 grey levels at noise sigma 2) with the painted lips touching it: the lips differ from the
+// window's border far more than the bead does and drew the coarse start onto them (the fit
+// then diverged: skin15 in the tracker test). The second start, by the chroma step from the
+// surround to the disc, finds the bead in a good part of the trials; the occluder's rim near a
+// hidden bead stays refused.
+TEST(Beads, FindsAWhiteBeadTouchingThePaintedLips) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const Eigen::Vector3d behind = Eigen::Vector3d(0.5, -0.3, 0.81).normalized();
+  Rms ours;
+  for (int t = 0; t < 200; ++t) {
+    cv::Mat img(48, 48, CV_8UC3, cv::Scalar(38, 46, 62));
+    const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
+    const double radius = 2.0;
+    // The lips' corner: a blue disc whose edge passes 2 px from the bead's rim (in its ring).
+    const double lips_radius = 5;
+    cv::circle(img,
+               cv::Point(static_cast<int>(std::lround(c.x() + radius + 2 + lips_radius)),
+                         static_cast<int>(std::lround(c.y()))),
+               static_cast<int>(lips_radius), cv::Scalar(150, 60, 45), cv::FILLED, cv::LINE_AA);
+    synth::DrawBead(img, c, radius, cv::Vec3b(235, 235, 240), behind, 4);
+    synth::ApplyBlur(img, 0.6);
+    synth::AddSensorNoiseExact(img, 2.0, static_cast<uint64_t>(t + 100));
+    BeadPrior prior;
+    prior.predicted_px = c + Eigen::Vector2d(u(rng), u(rng));
+    prior.radius_px = radius;
+    prior.shaded_fit = false;  // lit from behind
+    BeadDetectorOptions options;
+    options.image_noise_grey = 2.0;
+    const BeadMeasurement m = MeasureBead(img, prior, options);
+    if (m.found()) ours.Add(m.centre_px - c);
+  }
+  // 73 of the 200 found (0 from the coarse start alone), 0.159 px RMS: the others' fits are
+  // refused (radius, residual or distance bounds of the second start).
+  std::printf("white bead lit from behind, the lips 2 px from it: %d of 200 found, %.3f px RMS\n",
+              ours.n, ours.Value());
+  EXPECT_GE(ours.n, 50);
+  EXPECT_LT(ours.Value(), 0.25);
+  // A bead under an occluder, its prediction a few pixels off: the occluder's rim is not taken
+  // for it.
+  for (int t = 0; t < 20; ++t) {
+    cv::Mat img(48, 48, CV_8UC3, cv::Scalar(100, 115, 150));
+    synth::DrawBead(img, Eigen::Vector2d(24, 24), 3.0, cv::Vec3b(235, 235, 240),
+                    Eigen::Vector3d(0, 0, -1), 4);
+    cv::circle(img, cv::Point(24, 24), 9, cv::Scalar(70, 75, 80), cv::FILLED, cv::LINE_AA);
+    synth::ApplyBlur(img, 0.6);
+    synth::AddSensorNoiseExact(img, 2.0, static_cast<uint64_t>(t + 200));
+    BeadPrior prior;
+    const double a = 2 * M_PI * t / 20;
+    prior.predicted_px = Eigen::Vector2d(24 + 4 * std::cos(a), 24 + 4 * std::sin(a));
+    prior.radius_px = 3.0;
+    BeadDetectorOptions options;
+    options.image_noise_grey = 2.0;
+    options.search_radius_px = 6.0;
+    EXPECT_FALSE(MeasureBead(img, prior, options).found()) << "trial " << t;
+  }
+}
+
 }  // namespace
 }  // namespace artiface::tracking

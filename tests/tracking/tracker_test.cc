@@ -19,7 +19,9 @@
 namespace artiface::tracking {
 namespace {
 
-TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
+// With or without the lamps (TrackerOptions::estimate_light: the shaded refinement of
+// locked-on beads), precision held to `min_precision`.
+void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_precision) {
   synth::SceneOptions options;
   options.occlusions.push_back({"skin07", 10, 25, false, std::nullopt});
   options.occlusions.push_back({"skin12", 20, 40, false, calib::View::kProfile});
@@ -32,7 +34,11 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   Tracker tracker(calib::ViewCamerasOf(scene.rig()),
                   {testing::RegionRect(scene.rig(), calib::View::kFront),
                    testing::RegionRect(scene.rig(), calib::View::kProfile)},
-                  layout, synth::DefaultWorldFromHead());
+                  layout, synth::DefaultWorldFromHead(), [&] {
+                    TrackerOptions o;
+                    o.estimate_light = estimate_light;
+                    return o;
+                  }());
   // 40 frames per item: the chin beads move up to ~2 px per frame.
   const auto session = synth::GenerateSession({"a", "u"}, 40, 3);
   {
@@ -112,12 +118,12 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   const double recall = hidden > 0 ? static_cast<double>(hit) / hidden : 0;
   const double precision = flagged > 0 ? static_cast<double>(hit) / flagged : 0;
   std::printf(
-      "tracker: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d, "
+      "tracker%s: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d, "
       "correct %d: precision %.3f recall %.3f; swaps %d; measured in the 5 frames before the "
       "blank frames: at least %d, in the frame after them: %d; a head frame in %d of %zu "
       "frames\n",
-      found_frame0, n, hidden, flagged, hit, precision, recall, swaps, found_before_blank,
-      found_after_blank, head_frames, session.size());
+      estimate_light ? " (lamps)" : "", found_frame0, n, hidden, flagged, hit, precision, recall,
+      swaps, found_before_blank, found_after_blank, head_frames, session.size());
   EXPECT_GT(hidden, 50);
   EXPECT_GE(recall, 0.99);
   // A head frame in every frame but the blank ones: a reference lost in one view (ref3, hidden
@@ -128,13 +134,21 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
   // No marker takes another's bead (beads whose images overlap in a view, seen edge-on, are
   // not measured there).
   EXPECT_EQ(swaps, 0);
-  // Not yet the criterion (precision >= 0.99): the detector rejects visible beads in
-  // the profile view intermittently (bad fit: false "hidden" flags; precision 0.68 here),
-  // mostly skin15 when the painted lips enter its ring (docs/tracking.md). This bound guards
-  // what holds today.
-  EXPECT_GE(precision, 0.6);
+  // Not yet the criterion (precision >= 0.99): the detector refuses visible beads in
+  // the profile view now and then (false "hidden" flags; precision 0.91 here, 0.86 with the
+  // lamps): skin15 touching the painted lips, skin17 half under skin12's occluder
+  // (docs/tracking.md). This bound guards what holds today.
+  EXPECT_GE(precision, min_precision);
   // Tracking resumes after the blank frames (skin20 is lost by then).
   EXPECT_GE(found_after_blank, found_before_blank);
+}
+
+TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/false, 0.9);
+}
+
+TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrameWithTheLamps) {
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/true, 0.85);
 }
 
 TEST(Tracker, RejectsAFrameOfTheWrongSize) {
