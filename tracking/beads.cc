@@ -161,15 +161,41 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   auto linear = [&](int k, const Vec8& p) {
     return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0);
   };
-  auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
-    constexpr bool kWithPlanes = decltype(with_planes)::value;
-    const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
-    const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
-    const Eigen::Vector3d light =
+  // The residual pixels: the edge band, without the highlight's core or the box's border.
+  std::vector<size_t> pix;
+  const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
+  for (int y = 2; y < side - 2; ++y)
+    for (int x = 2; x < side - 2; ++x) {
+      const double ddx = x - c0.x(), ddy = y - c0.y();
+      if (std::sqrt(ddx * ddx + ddy * ddy) <= r0 + 1.8) pix.push_back(at(y, x));
+    }
+  // The shading of one render: the light, its Blinn-Phong half vector, the ambient level and
+  // the highlight's strength.
+  struct Shading {
+    Eigen::Vector3d light, half_vec;
+    double f0 = 0, ks = 0;
+  };
+  auto shading_of = [&](const Vec8& p) {
+    Shading sh;
+    sh.light =
         known_light ? Eigen::Vector3d(p(4) * *known_light) : Eigen::Vector3d(p(4), p(5), p(6));
-    const Eigen::Vector3d half_vec = (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    sh.half_vec = (sh.light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    sh.f0 = p(3);
+    sh.ks = p(7);
+    return sh;
+  };
+  const bool pow32 = specular_exponent == 32;
+  // Renders the sharp (unblurred) model for one outline (centre, radius) and `num` shadings
+  // in one pass (the outline's coverage and normals are shared): shading s's value in plane
+  // s; with `kWithPlanes` (one shading), the derivative planes 1-3 beside it.
+  auto render_sharp = [&](double cx, double cy, double r, const Shading* shadings, int num,
+                          auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
+    constexpr int kMaxShadings = 3;
+    const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
+    // (With a margin, so that the ramp gives exactly 1 inside it.)
+    const double r_in = std::max(0.0, r - 0.5 / kSs - 1e-9), r_in2 = r_in * r_in;
     const double inv_r = 1.0 / r, inv_r2 = inv_r * inv_r;
-    const double f0 = p(3), ks = p(7);
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
         const size_t o = at(y, x);
@@ -177,13 +203,13 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         const double gx = std::max(0.0, std::abs(x - cx) - 0.5 + 0.5 / kSs);
         const double gy = std::max(0.0, std::abs(y - cy) - 0.5 + 0.5 / kSs);
         if (gx * gx + gy * gy >= r_out2) {
-          sharp[o] = std::min(saturation, bg[o]);
+          for (int s = 0; s < num; ++s) sharp[s * area + o] = std::min(saturation, bg[o]);
           if constexpr (kWithPlanes) {
             for (int k = 1; k < kPlanes; ++k) sharp[k * area + o] = 0;
           }
           continue;
         }
-        double cover = 0, acc = 0, acc_light = 0, acc_spec = 0;
+        double cover = 0, acc[kMaxShadings] = {0, 0, 0}, acc_light = 0, acc_spec = 0;
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           for (int i = 0; i < kSs; ++i) {
@@ -194,62 +220,68 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
             // numeric derivatives zero or spikes).
             const double dist2 = dx * dx + dy * dy;
             if (dist2 >= r_out2) continue;  // beyond the ramp: no share
-            const double dist = std::sqrt(dist2);
-            const double w = std::clamp((r - dist) * kSs + 0.5, 0.0, 1.0);
+            // Inside the ramp's inner edge the share is 1 (no square root needed).
+            const double w =
+                dist2 <= r_in2 ? 1.0 : std::clamp((r - std::sqrt(dist2)) * kSs + 0.5, 0.0, 1.0);
             if (w <= 0) continue;
             const double d2 = std::min(dist2 * inv_r2, 1.0 - 1e-9);
             const Eigen::Vector3d nrm(dx * inv_r, dy * inv_r, -std::sqrt(1 - d2));
-            const double lambert = light.dot(nrm);
-            double spec = std::max(0.0, nrm.dot(half_vec));
-            spec = specular_exponent == 32 ? Pow32(spec) : std::pow(spec, specular_exponent);
-            acc += w * (f0 + std::max(0.0, lambert) + ks * spec);
-            cover += w;
-            if constexpr (kWithPlanes) {
-              if (known_light && lambert > 0) acc_light += w * known_light->dot(nrm);
-              acc_spec += w * spec;
+            for (int s = 0; s < num; ++s) {
+              const Shading& sh = shadings[s];
+              const double lambert = sh.light.dot(nrm);
+              double spec = std::max(0.0, nrm.dot(sh.half_vec));
+              spec = pow32 ? Pow32(spec) : std::pow(spec, specular_exponent);
+              acc[s] += w * (sh.f0 + std::max(0.0, lambert) + sh.ks * spec);
+              if constexpr (kWithPlanes) {
+                if (known_light && lambert > 0) acc_light += w * known_light->dot(nrm);
+                acc_spec += w * spec;
+              }
             }
+            cover += w;
           }
         }
         const double a = cover / (kSs * kSs);
-        // The sensor saturates (a white highlight clips at 255 in every channel).
-        const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc / cover : 0.0);
-        const bool clipped = v > saturation;
-        sharp[o] = clipped ? saturation : v;
-        if constexpr (kWithPlanes) {
-          sharp[1 * area + o] = clipped ? 0.0 : a;
-          sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
-          sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+        for (int s = 0; s < num; ++s) {
+          // The sensor saturates (a white highlight clips at 255 in every channel).
+          const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc[s] / cover : 0.0);
+          const bool clipped = v > saturation;
+          sharp[s * area + o] = clipped ? saturation : v;
+          if constexpr (kWithPlanes) {
+            sharp[1 * area + o] = clipped ? 0.0 : a;
+            sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
+            sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+          }
         }
       }
-    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
-      if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
-      const double* sp = sharp.data() + k * area;
-      double* tp = tmp.data() + k * area;
-      double* mp = model.data() + k * area;
-      for (int y = 0; y < side; ++y)
-        for (int x = 0; x < side; ++x) {
-          double s = 0;
-          for (int t = -2; t <= 2; ++t)
-            s += kernel[t + 2] * sp[at(y, std::clamp(x + t, 0, side - 1))];
-          tp[at(y, x)] = s;
-        }
-      for (int y = 0; y < side; ++y)
-        for (int x = 0; x < side; ++x) {
-          double s = 0;
-          for (int t = -2; t <= 2; ++t)
-            s += kernel[t + 2] * tp[at(std::clamp(y + t, 0, side - 1), x)];
-          mp[at(y, x)] = s;
-        }
+  };
+  // Blurs sharp plane k into out (a box-sized plane), at the residual pixels only (the only
+  // ones read): the horizontal pass on the columns they need, the vertical at them. (They
+  // are 2 px inside the box, so neither pass reaches past its border.)
+  auto blur_plane = [&](int k, double* out) {
+    const double* sp = sharp.data() + k * area;
+    double* tp = tmp.data() + k * area;
+    for (int y = 0; y < side; ++y)
+      for (int x = 2; x < side - 2; ++x) {
+        const double* q = sp + at(y, x);
+        tp[at(y, x)] = kernel[0] * q[-2] + kernel[1] * q[-1] + kernel[2] * q[0] + kernel[3] * q[1] +
+                       kernel[4] * q[2];
+      }
+    for (const size_t o : pix) {
+      const double* q = tp + o;
+      const ptrdiff_t st = side;
+      out[o] = kernel[0] * q[-2 * st] + kernel[1] * q[-st] + kernel[2] * q[0] + kernel[3] * q[st] +
+               kernel[4] * q[2 * st];
     }
   };
-  // The residual pixels: the edge band, without the highlight's core or the box's border.
-  std::vector<size_t> pix;
-  const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
-  for (int y = 2; y < side - 2; ++y)
-    for (int x = 2; x < side - 2; ++x) {
-      const double dd = std::hypot(x - c0.x(), y - c0.y());
-      if (dd <= r0 + 1.8) pix.push_back(at(y, x));
+  auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
+    const Shading sh = shading_of(p);
+    render_sharp(p(0), p(1), std::max(0.3, p(2)), &sh, 1, with_planes);
+    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
+      if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
+      blur_plane(k, model.data() + k * area);
     }
+  };
   const int n = static_cast<int>(pix.size());
   if (n < 12) return fit;
   auto residuals = [&](const std::vector<double>& model, Eigen::VectorXd& res) {
@@ -290,6 +322,23 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         } else if (linear(k, p)) {
           const double* dp = model_cur.data() + kPlaneOf[k] * area;
           for (int i = 0; i < n; ++i) jac(i, k) = -dp[pix[i]];
+        } else if (!known_light && k == 4) {
+          // The free light's three components: one outline, three shadings in one pass.
+          Shading sh[3];
+          double hk[3];
+          for (int m = 0; m < 3; ++m) {
+            Vec8 q = p;
+            hk[m] = 1e-2 * std::max(1.0, std::abs(p(4 + m)));
+            q(4 + m) += hk[m];
+            sh[m] = shading_of(q);
+          }
+          render_sharp(p(0), p(1), std::max(0.3, p(2)), sh, 3, std::false_type{});
+          for (int m = 0; m < 3; ++m) {
+            blur_plane(m, model_fd.data());
+            residuals(model_fd, res1);
+            jac.col(4 + m) = (res1 - res0) / hk[m];
+          }
+          k = 6;
         } else {
           Vec8 q = p;
           const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
@@ -407,9 +456,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     for (int x = 0; x < w; ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
-      cover[static_cast<size_t>(y * w + x)] = static_cast<float>(
-          coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
-                   : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
+      cover[static_cast<size_t>(y * w + x)] =
+          static_cast<float>(coloured ? std::max(0.0, hue.x() * d0 + hue.y() * d1 + hue.z() * d2)
+                                      : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
   const int ri = static_cast<int>(std::floor(r0));
@@ -730,8 +779,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   // fraction.
   // (Not before a refinement by the shading with a known lamp: that fit has no such bound of
   // its own, and on the face's outline it then takes beads the fraction would refuse.)
-  const bool ring_is_noise = !prior.light_in_view &&
-                             chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
+  const bool ring_is_noise =
+      !prior.light_in_view && chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey;
   const bool rms_ok = rms <= opt.max_rms_residual ||
                       (ring_is_noise && rms * std::max(1.0, out.contrast_grey) <=
                                             opt.max_rms_noise_ratio * opt.image_noise_grey);
