@@ -103,12 +103,16 @@ struct SphereFit {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
   double radius_px = 0, rms = 0;
   bool front_lit = false;  // the fitted light is on the camera's side of the bead
+  ShadedSphereParams params;
 };
 
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
                           const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
                           double blur_sigma_px, double specular_exponent, int iterations,
-                          const std::optional<Eigen::Vector3d>& known_light = std::nullopt) {
+                          const std::optional<Eigen::Vector3d>& known_light = std::nullopt,
+                          const std::optional<ShadedSphereParams>& warm = std::nullopt,
+                          double warm_rms_ratio = 1.25,
+                          const std::optional<Eigen::Vector2d>& warm_centre = std::nullopt) {
   SphereFit fit;
   const int half = static_cast<int>(std::ceil(r0 + 3));
   const int bx0 = static_cast<int>(std::lround(start.x())) - half;
@@ -294,7 +298,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   int n_core = 0;
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
-      if (std::hypot(x - c0.x(), y - c0.y()) < 0.6 * r0) {
+      if (std::sqrt((x - c0.x()) * (x - c0.x()) + (y - c0.y()) * (y - c0.y())) < 0.6 * r0) {
         core += data[at(y, x)];
         ++n_core;
       }
@@ -307,11 +311,8 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const int num_starts = known_light ? 1 : 2;
   Eigen::Matrix<double, Eigen::Dynamic, kParams> jac(n, kParams);
   Eigen::VectorXd res0(n), res1(n);
-  for (int si = 0; si < num_starts; ++si) {
-    const Eigen::Vector3d& l0 = starts[si];
-    Vec8 p;
-    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
-    if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
+  // One Levenberg-Marquardt run from `p`; the best run so far is kept.
+  auto run = [&](Vec8 p) {
     render(p, model_cur, std::true_type{});
     residuals(model_cur, res0);
     double cost = res0.squaredNorm(), lambda = 1e-2;
@@ -382,13 +383,42 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
       best_cost = cost;
       best_p = p;
     }
+  };
+  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
+  auto rms_of = [&](double cost) { return std::sqrt(cost / n) / contrast; };
+  // From the previous frame's fit of this bead: once, and it stands if it fits about as well.
+  bool warm_ok = false;
+  if (warm && warm->known_lamp == known_light.has_value()) {
+    // (The centre from `warm_centre` if given and near the start, e.g. the track's
+    // prediction.)
+    Eigen::Vector2d cw = c0;
+    if (warm_centre && (*warm_centre - start).norm() < 1.0)
+      cw = *warm_centre - Eigen::Vector2d(bx0, by0);
+    Vec8 p;
+    p << cw.x(), cw.y(), known_light ? r0 : warm->radius_px, warm->ambient, warm->light.x(),
+        warm->light.y(), warm->light.z(), warm->highlight;
+    if (known_light) p.segment<2>(5).setZero();
+    run(p);
+    warm_ok = rms_of(best_cost) <= warm_rms_ratio * warm->rms;
+  }
+  for (int si = 0; si < num_starts && !warm_ok; ++si) {
+    const Eigen::Vector3d& l0 = starts[si];
+    Vec8 p;
+    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+    if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
+    run(p);
   }
   const Vec8 p = best_p;
   const double cost = best_cost;
   fit.centre = p.head<2>() + Eigen::Vector2d(bx0, by0);
   fit.radius_px = p(2);
-  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
-  fit.rms = std::sqrt(cost / n) / contrast;
+  fit.rms = rms_of(cost);
+  fit.params.radius_px = p(2);
+  fit.params.ambient = p(3);
+  fit.params.light = p.segment<3>(4);
+  fit.params.highlight = p(7);
+  fit.params.rms = fit.rms;
+  fit.params.known_lamp = known_light.has_value();
   fit.ok = (fit.centre - start).norm() < 2.0 && p(2) > 0.3 * r0 && p(2) < 2.5 * r0;
   fit.front_lit = known_light ? known_light->z() < 0 : p(6) < 0;
   return fit;
@@ -431,15 +461,27 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
 
   // 1. Coarse: the colour distance of each pixel to the window border's median colour, and
   // the integer centre maximising it over a disc of the expected radius.
-  std::vector<double> m[3];
+  // (The median of 8-bit values from their histogram: the value Median would pick.)
+  int hist[3][256] = {};
+  int border_count = 0;
   for (int y = 0; y < h; ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    const bool inner_row = y > 1 && y < h - 2;
     for (int x = 0; x < w; ++x) {
-      if (x > 1 && y > 1 && x < w - 2 && y < h - 2) continue;
-      for (int k = 0; k < 3; ++k) m[k].push_back(row[3 * x + k]);
+      if (inner_row && x > 1 && x < w - 2) {
+        x = w - 3;  // on to the row's right border
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) ++hist[k][row[3 * x + k]];
+      ++border_count;
     }
   }
-  const double border_bgr[3] = {Median(m[0]), Median(m[1]), Median(m[2])};
+  double border_bgr[3];
+  for (int k = 0; k < 3; ++k) {
+    int seen = 0, value = 0;
+    while (seen + hist[k][value] <= border_count / 2) seen += hist[k][value++];
+    border_bgr[k] = value;
+  }
   // A coloured bead (the splint's): only its colour's own saturation (the colour minus its
   // grey part) counts. A grey bar, the teeth or a dark backdrop next to it differ from the
   // border in brightness, not in that hue, and would otherwise draw the start off the bead.
@@ -579,7 +621,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     int k = 0;
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x)
-        if (std::hypot(x - centre.x(), y - centre.y()) < 0.6 * r0) {
+        if (std::sqrt((x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y())) <
+            0.6 * r0) {
           s += alpha_at(x, y);
           ++k;
         }
@@ -625,6 +668,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     b.rms_residual = s.rms;
     b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
     b.used_brightness = true;
+    b.shaded = s.params;
     if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
         b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
         b.rms_residual > opt.max_rms_residual ||
@@ -640,7 +684,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
     return sphere_measurement(
         FitShadedSphere(bgr, window, wdir, plane.col(0), start, rs, opt.blur_sigma_px,
-                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view),
+                        opt.specular_exponent, opt.sphere_iterations, prior.light_in_view,
+                        prior.shaded_start, opt.warm_rms_ratio),
         start, false);
   };
   if (prior.light_in_view && prior.light_in_view->z() < 0 &&
@@ -654,7 +699,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
     // rim, as in the mirror's view) biases it toward the light.
     const SphereFit s = FitShadedSphere(bgr, window, wdir, plane.col(0), c, r0, opt.blur_sigma_px,
-                                        opt.specular_exponent, opt.sphere_iterations);
+                                        opt.specular_exponent, opt.sphere_iterations, std::nullopt,
+                                        prior.shaded_start, opt.warm_rms_ratio, pred);
     if (s.front_lit) {
       if (auto b = sphere_measurement(s, c, true)) return *b;
     }
@@ -674,7 +720,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   if (model_highlight) {  // start at the band's largest excess over the no-highlight model
     double best_excess = 0;
     for (const EdgePixel& e : band) {
-      const double d = std::hypot(e.x - c.x(), e.y - c.y());
+      const double d = std::sqrt((e.x - c.x()) * (e.x - c.x()) + (e.y - c.y()) * (e.y - c.y()));
       if (d > r0) continue;
       const double excess = e.s_chroma - (1 - NormalCdf((r0 - d) * inv_sigma)) * e.chroma_level;
       if (excess > best_excess) {

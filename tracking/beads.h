@@ -39,6 +39,9 @@ struct BeadDetectorOptions {
   /// the bead material (32 for the synthetic scene's plastic beads).
   double specular_exponent = 32;
   int sphere_iterations = 8;
+  /// A shaded fit started from the previous frame's (BeadPrior::shaded_start) stands if its
+  /// RMS residual is at most this multiple of the previous one's.
+  double warm_rms_ratio = 1.25;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
@@ -56,6 +59,16 @@ struct BeadDetectorOptions {
   /// shows in the chroma channel, as a blurred spot of this spread (px) inside the disc.
   bool model_highlight = true;
   double highlight_sigma_px = 0.7;
+};
+
+/// A shaded-sphere fit's parameters apart from its centre (its radius, ambient level, light
+/// vector and highlight strength, in brightness grey levels) and its RMS residual: one frame's
+/// fit of a bead, to start the next frame's fit of the same bead from.
+struct ShadedSphereParams {
+  double radius_px = 0, ambient = 0, highlight = 0;
+  Eigen::Vector3d light = Eigen::Vector3d::Zero();  // with a known lamp: (strength, 0, 0)
+  double rms = 0;
+  bool known_lamp = false;  // fitted with the lamp's direction known (BeadPrior::light_in_view)
 };
 
 /// What is known of a bead before measuring it.
@@ -77,6 +90,11 @@ struct BeadPrior {
   /// The radius the shaded fit holds when light_in_view is given, if it differs from
   /// radius_px (0: radius_px), e.g. from the bead's diameter and its depth.
   double shaded_radius_px = 0;
+  /// The previous frame's shaded-sphere fit of this bead (BeadMeasurement::shaded), if any:
+  /// the shaded fit then starts from it (from this frame's outline or coarse centre), once,
+  /// and falls back to its usual starts if that fit's residual is more than
+  /// `BeadDetectorOptions::warm_rms_ratio` times the previous one's.
+  std::optional<ShadedSphereParams> shaded_start;
 };
 
 enum class BeadStatus {
@@ -96,6 +114,8 @@ struct BeadMeasurement {
   double rms_residual = 0;       // of the fit, as a fraction of the contrast
   double ring_noise_grey = 0;    // the chroma's spread about the background model on the ring
   bool used_brightness = false;  // fitted as a shaded sphere (too little chroma around it)
+  /// The shaded fit's parameters (if used_brightness), for the next frame's start.
+  std::optional<ShadedSphereParams> shaded;
   bool found() const { return status == BeadStatus::kFound; }
 };
 

@@ -194,6 +194,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       // The shaded fit refines beads of a locked-on track only (their identity is known;
       // after a gap or a loss the outline alone must find the bead again).
       if (vt.last_px) prior.light_in_view = light_[static_cast<size_t>(v)];
+      // A locked-on track's shaded fit starts from its last frame's.
+      if (vt.last_px) prior.shaded_start = vt.shaded;
       if (prior.light_in_view) {  // the shaded fit holds the radius: from the depth
         if (!world) world = PredictWorld(i);
         prior.shaded_radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
@@ -318,7 +320,9 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         vt.seen_px = vt.last_px;
         vt.frames_missed = 0;
         vt.radius_px = out.beads[i][v].radius_px;
+        vt.shaded = out.beads[i][v].shaded;
       } else {
+        vt.shaded.reset();
         vt.last_px.reset();
         vt.previous_px.reset();
         ++vt.frames_missed;
@@ -329,7 +333,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       t.head_frame = frame;
       t.anchors.clear();
       for (size_t j : neighbours_[i])
-        if (out.geometry.markers[j].valid) t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
+        if (out.geometry.markers[j].valid)
+          t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
     }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);

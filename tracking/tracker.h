@@ -139,6 +139,7 @@ class Tracker {
     int frames_missed = 0;                                  // since seen_px
     Eigen::Vector2d velocity_px = Eigen::Vector2d::Zero();  // at seen_px (px per frame)
     double radius_px = 0;
+    std::optional<ShadedSphereParams> shaded;  // the last measure's shaded fit, if any
   };
   struct MarkerTrack {
     std::array<ViewTrack, 2> views;
@@ -171,7 +172,9 @@ class Tracker {
   std::vector<MarkerTrack> tracks_;
   std::vector<std::vector<size_t>> neighbours_;
   std::array<double, 2> noise_grey_{0, 0};
-  std::array<std::vector<char>, 2> overlap_at_rest_;  // per view and marker  // per view, the beads' median ring noise (0: none yet)  // per skin marker, the nearest at rest
+  std::array<std::vector<char>, 2>
+      overlap_at_rest_;  // per view and marker  // per view, the beads' median ring noise (0: none
+                         // yet)  // per skin marker, the nearest at rest
   calib::Rigid3 world_from_head_;  // last valid (or initial)
   std::optional<calib::Rigid3> head_from_splint_;
 };
