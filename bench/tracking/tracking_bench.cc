@@ -1,11 +1,15 @@
 // Tracking speed at 1280x720 on one core, both views, all 38 markers: the tracker locked on,
-// the tracker from a cold start (a new tracker per frame, labelled by clicks), and one bead
-// measure (front-view beads) beside the two baselines; with (/1) and without (/0) the
-// shaded-sphere fit; each as a multiple of a frame memcpy measured in the same run. Frames are
-// rendered once before timing (decoding is not included).
+// the tracker from a cold start (a new tracker per frame, labelled by clicks), all of a
+// frame's steps (beads, 3D, head and jaw, lips and the frame's record, as TrackTake does)
+// locked on and from a cold start, and one bead measure (front-view beads) beside the two
+// baselines; with (/1) and without (/0) the shaded-sphere fit, or with each view's lamp known
+// (/2); each as a multiple of a frame memcpy measured in the same run. Frames are rendered
+// once before timing (decoding is not included).
+#include <array>
 #include <chrono>
 #include <cstring>
 #include <map>
+#include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -16,6 +20,8 @@
 #include "synth/articulation.h"
 #include "synth/scene.h"
 #include "tracking/beads.h"
+#include "tracking/lips.h"
+#include "tracking/track_take.h"
 #include "tracking/tracker.h"
 
 namespace artiface::tracking {
@@ -30,7 +36,12 @@ struct Fixture {
   std::vector<cv::Mat> frames;
   std::vector<synth::FrameTruth> truths;
   std::vector<MarkerImages> clicks;
+  std::array<calib::ViewCamera, 2> cameras = calib::ViewCamerasOf(scene.rig());
+  std::array<cv::Rect, 2> regions;
   Fixture() {
+    const auto& rig = scene.rig();
+    regions = {cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height),
+               cv::Rect(rig.profile.x, rig.profile.y, rig.profile.width, rig.profile.height)};
     const auto session = synth::GenerateSession({"a", "u"}, 20, 3);
     for (size_t f = 0; f < session.size(); ++f) {
       cv::Mat bgr;
@@ -47,11 +58,7 @@ struct Fixture {
     }
   }
   Tracker MakeTracker(TrackerOptions options = {}) const {
-    const auto& rig = scene.rig();
-    Tracker t(calib::ViewCamerasOf(rig),
-              {cv::Rect(rig.front.x, rig.front.y, rig.front.width, rig.front.height),
-               cv::Rect(rig.profile.x, rig.profile.y, rig.profile.width, rig.profile.height)},
-              layout, synth::DefaultWorldFromHead(), options);
+    Tracker t(cameras, regions, layout, synth::DefaultWorldFromHead(), options);
     t.SetInitialImages(clicks);
     return t;
   }
@@ -108,6 +115,65 @@ void BM_TrackColdStart(benchmark::State& state) {
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_TrackColdStart)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// All of a frame's steps, as TrackTake runs them: the tracker (beads, 3D, head and jaw), the
+// lips in the head frame (from the previous frame's lips once locked on) and the frame's
+// record.
+struct AllSteps {
+  explicit AllSteps(Tracker t) : tracker(std::move(t)) {}
+  Tracker tracker;
+  LipResult lips;
+  bool have_lips = false;
+  FrameRecord Run(const Fixture& fx, int64_t frame, const cv::Mat& bgr) {
+    const TrackedFrame tracked = tracker.Track(frame, bgr);
+    FrameRecord record = MakeFrameRecord(tracked);
+    if (tracked.geometry.head_valid) {
+      LipResult result = MeasureLips(bgr, fx.cameras, fx.regions, tracked.geometry.world_from_head,
+                                     LipOptions{}, have_lips ? &lips : nullptr);
+      have_lips = result.status == LipStatus::kOk;
+      record.lips.emplace().pro_top_mm = result.pro_top;
+      if (have_lips) lips = std::move(result);
+    } else {
+      have_lips = false;
+    }
+    return record;
+  }
+};
+
+void BM_AllStepsLockedOn(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& fx = GetFixture();
+  AllSteps steps(fx.MakeTracker(OptionsFor(state)));
+  steps.Run(fx, 0, fx.frames[0]);
+  size_t f = 1;
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    const size_t period = 2 * fx.frames.size() - 2;
+    const size_t k = f % period < fx.frames.size() ? f % period : period - f % period;
+    benchmark::DoNotOptimize(steps.Run(fx, static_cast<int64_t>(f), fx.frames[k]));
+    ++f;
+    ++n;
+  }
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+BENCHMARK(BM_AllStepsLockedOn)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
+
+void BM_AllStepsColdStart(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& fx = GetFixture();
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    AllSteps steps(fx.MakeTracker(OptionsFor(state)));
+    benchmark::DoNotOptimize(steps.Run(fx, 0, fx.frames[0]));
+    ++n;
+  }
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+BENCHMARK(BM_AllStepsColdStart)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 template <typename Measure>
 void BeadBench(benchmark::State& state, Measure measure, bool shaded = false) {
