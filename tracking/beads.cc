@@ -90,7 +90,8 @@ ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const Chrom
 // fallback where the background has too little chroma (dark skin, the dark backdrop at the
 // face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient
 // level, the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
-double Pow32(double x) {
+template <typename T>  // double, or an Eigen array (coefficient-wise)
+T Pow32(T x) {
   x *= x;
   x *= x;
   x *= x;
@@ -196,6 +197,9 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
                           auto with_planes) {
     constexpr bool kWithPlanes = decltype(with_planes)::value;
     constexpr int kMaxShadings = 3;
+    using A4 = Eigen::Array4d;
+    static_assert(kSs == 4);
+    const A4 kSubOffsets = A4(0.5, 1.5, 2.5, 3.5) / kSs;  // (i + 0.5) / kSs
     const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
     // (With a margin, so that the ramp gives exactly 1 inside it.)
     const double r_in = std::max(0.0, r - 0.5 / kSs - 1e-9), r_in2 = r_in * r_in;
@@ -214,35 +218,45 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           continue;
         }
         double cover = 0, acc[kMaxShadings] = {0, 0, 0}, acc_light = 0, acc_spec = 0;
+        // A row of sub-samples at a time (kSs = 4 lanes). Each sub-sample covers a cell of
+        // side 1/kSs: its share inside the silhouette is ramped linearly across the cell, so
+        // that the model is continuous in the centre and the radius (a binary test would make
+        // it piecewise constant, and its numeric derivatives zero or spikes). A sub-sample
+        // beyond the ramp has no share (it adds zero), one inside its inner edge a share of
+        // 1; the shares are summed in the sub-samples' order.
+        const A4 dx = ((x - 0.5) + kSubOffsets) - cx;
+        const A4 dx2 = dx.square(), nx = dx * inv_r;
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
-          for (int i = 0; i < kSs; ++i) {
-            const double dx = x - 0.5 + (i + 0.5) / kSs - cx;
-            // Each sub-sample covers a cell of side 1/kSs: its share inside the silhouette is
-            // ramped linearly across the cell, so that the model is continuous in the centre
-            // and the radius (a binary test would make it piecewise constant, and its
-            // numeric derivatives zero or spikes).
-            const double dist2 = dx * dx + dy * dy;
-            if (dist2 >= r_out2) continue;  // beyond the ramp: no share
-            // Inside the ramp's inner edge the share is 1 (no square root needed).
-            const double w =
-                dist2 <= r_in2 ? 1.0 : std::clamp((r - std::sqrt(dist2)) * kSs + 0.5, 0.0, 1.0);
-            if (w <= 0) continue;
-            const double d2 = std::min(dist2 * inv_r2, 1.0 - 1e-9);
-            const Eigen::Vector3d nrm(dx * inv_r, dy * inv_r, -std::sqrt(1 - d2));
-            for (int s = 0; s < num; ++s) {
-              const Shading& sh = shadings[s];
-              const double lambert = sh.light.dot(nrm);
-              double spec = std::max(0.0, nrm.dot(sh.half_vec));
-              spec = pow32 ? Pow32(spec) : std::pow(spec, specular_exponent);
-              acc[s] += w * (sh.f0 + std::max(0.0, lambert) + sh.ks * spec);
-              if constexpr (kWithPlanes) {
-                if (known_light && lambert > 0) acc_light += w * known_light->dot(nrm);
-                acc_spec += w * spec;
-              }
+          const A4 dist2 = dx2 + dy * dy;
+          const A4 ramp = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
+          const A4 w = (dist2 >= r_out2).select(A4::Zero(), (dist2 <= r_in2).select(1.0, ramp));
+          const A4 nz = -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
+          const double ny = dy * inv_r;
+          for (int s = 0; s < num; ++s) {
+            const Shading& sh = shadings[s];
+            const A4 lambert = (sh.light.x() * nx + sh.light.y() * ny) + sh.light.z() * nz;
+            A4 spec =
+                ((sh.half_vec.x() * nx + sh.half_vec.y() * ny) + sh.half_vec.z() * nz).max(0.0);
+            if (pow32) {
+              spec = Pow32(spec);
+            } else {
+              for (int i = 0; i < kSs; ++i) spec(i) = std::pow(spec(i), specular_exponent);
             }
-            cover += w;
+            const A4 term = w * ((sh.f0 + lambert.max(0.0)) + sh.ks * spec);
+            for (int i = 0; i < kSs; ++i) acc[s] += term(i);
+            if constexpr (kWithPlanes) {
+              if (known_light) {
+                const A4 lit =
+                    (known_light->x() * nx + known_light->y() * ny) + known_light->z() * nz;
+                const A4 t_light = (lambert > 0).select(w * lit, 0.0);
+                for (int i = 0; i < kSs; ++i) acc_light += t_light(i);
+              }
+              const A4 t_spec = w * spec;
+              for (int i = 0; i < kSs; ++i) acc_spec += t_spec(i);
+            }
           }
+          for (int i = 0; i < kSs; ++i) cover += w(i);
         }
         const double a = cover / (kSs * kSs);
         for (int s = 0; s < num; ++s) {
