@@ -42,6 +42,9 @@ struct BeadDetectorOptions {
   /// A shaded fit started from the previous frame's (BeadPrior::shaded_start) stands if its
   /// RMS residual is at most this multiple of the previous one's.
   double warm_rms_ratio = 1.25;
+  /// Without a known lamp the shaded fit tries two starts for the light's direction (it has
+  /// local minima in it); the second only if the first's RMS residual exceeds this.
+  double second_start_rms = 0.02;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
