@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <type_traits>
 #include <vector>
@@ -90,7 +91,8 @@ ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const Chrom
 // fallback where the background has too little chroma (dark skin, the dark backdrop at the
 // face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient
 // level, the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
-double Pow32(double x) {
+template <typename T>  // double, or an Eigen array (coefficient-wise)
+T Pow32(T x) {
   x *= x;
   x *= x;
   x *= x;
@@ -103,12 +105,17 @@ struct SphereFit {
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
   double radius_px = 0, rms = 0;
   bool front_lit = false;  // the fitted light is on the camera's side of the bead
+  ShadedSphereParams params;
 };
 
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
                           const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
                           double blur_sigma_px, double specular_exponent, int iterations,
                           const std::optional<Eigen::Vector3d>& known_light = std::nullopt,
+                          const std::optional<ShadedSphereParams>& warm = std::nullopt,
+                          double warm_rms_ratio = 1.25,
+                          const std::optional<Eigen::Vector2d>& warm_centre = std::nullopt,
+                          double second_start_rms = 0.02,
                           const std::vector<float>* bar_cover = nullptr, double bar_level = 0) {
   SphereFit fit;
   const int half = static_cast<int>(std::ceil(r0 + 3));
@@ -165,15 +172,44 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   auto linear = [&](int k, const Vec8& p) {
     return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0);
   };
-  auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
-    constexpr bool kWithPlanes = decltype(with_planes)::value;
-    const double cx = p(0), cy = p(1), r = std::max(0.3, p(2));
-    const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
-    const Eigen::Vector3d light =
+  // The residual pixels: the edge band, without the highlight's core or the box's border.
+  std::vector<size_t> pix;
+  const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
+  for (int y = 2; y < side - 2; ++y)
+    for (int x = 2; x < side - 2; ++x) {
+      const double ddx = x - c0.x(), ddy = y - c0.y();
+      if (std::sqrt(ddx * ddx + ddy * ddy) <= r0 + 1.8) pix.push_back(at(y, x));
+    }
+  // The shading of one render: the light, its Blinn-Phong half vector, the ambient level and
+  // the highlight's strength.
+  struct Shading {
+    Eigen::Vector3d light, half_vec;
+    double f0 = 0, ks = 0;
+  };
+  auto shading_of = [&](const Vec8& p) {
+    Shading sh;
+    sh.light =
         known_light ? Eigen::Vector3d(p(4) * *known_light) : Eigen::Vector3d(p(4), p(5), p(6));
-    const Eigen::Vector3d half_vec = (light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    sh.half_vec = (sh.light.normalized() + Eigen::Vector3d(0, 0, -1)).normalized();
+    sh.f0 = p(3);
+    sh.ks = p(7);
+    return sh;
+  };
+  const bool pow32 = specular_exponent == 32;
+  // Renders the sharp (unblurred) model for one outline (centre, radius) and `num` shadings
+  // in one pass (the outline's coverage and normals are shared): shading s's value in plane
+  // s; with `kWithPlanes` (one shading), the derivative planes 1-3 beside it.
+  auto render_sharp = [&](double cx, double cy, double r, const Shading* shadings, int num,
+                          auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
+    constexpr int kMaxShadings = 3;
+    using A4 = Eigen::Array4d;
+    static_assert(kSs == 4);
+    const A4 kSubOffsets = A4(0.5, 1.5, 2.5, 3.5) / kSs;  // (i + 0.5) / kSs
+    const double r_out2 = (r + 0.5 / kSs) * (r + 0.5 / kSs);
+    // (With a margin, so that the ramp gives exactly 1 inside it.)
+    const double r_in = std::max(0.0, r - 0.5 / kSs - 1e-9), r_in2 = r_in * r_in;
     const double inv_r = 1.0 / r, inv_r2 = inv_r * inv_r;
-    const double f0 = p(3), ks = p(7);
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
         const size_t o = at(y, x);
@@ -181,79 +217,95 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         const double gx = std::max(0.0, std::abs(x - cx) - 0.5 + 0.5 / kSs);
         const double gy = std::max(0.0, std::abs(y - cy) - 0.5 + 0.5 / kSs);
         if (gx * gx + gy * gy >= r_out2) {
-          sharp[o] = std::min(saturation, bg[o]);
+          for (int s = 0; s < num; ++s) sharp[s * area + o] = std::min(saturation, bg[o]);
           if constexpr (kWithPlanes) {
             for (int k = 1; k < kPlanes; ++k) sharp[k * area + o] = 0;
           }
           continue;
         }
-        double cover = 0, acc = 0, acc_light = 0, acc_spec = 0;
+        double cover = 0, acc[kMaxShadings] = {0, 0, 0}, acc_light = 0, acc_spec = 0;
+        // A row of sub-samples at a time (kSs = 4 lanes). Each sub-sample covers a cell of
+        // side 1/kSs: its share inside the silhouette is ramped linearly across the cell, so
+        // that the model is continuous in the centre and the radius (a binary test would make
+        // it piecewise constant, and its numeric derivatives zero or spikes). A sub-sample
+        // beyond the ramp has no share (it adds zero), one inside its inner edge a share of
+        // 1; the shares are summed in the sub-samples' order.
+        const A4 dx = ((x - 0.5) + kSubOffsets) - cx;
+        const A4 dx2 = dx.square(), nx = dx * inv_r;
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
-          for (int i = 0; i < kSs; ++i) {
-            const double dx = x - 0.5 + (i + 0.5) / kSs - cx;
-            // Each sub-sample covers a cell of side 1/kSs: its share inside the silhouette is
-            // ramped linearly across the cell, so that the model is continuous in the centre
-            // and the radius (a binary test would make it piecewise constant, and its
-            // numeric derivatives zero or spikes).
-            const double dist2 = dx * dx + dy * dy;
-            if (dist2 >= r_out2) continue;  // beyond the ramp: no share
-            const double dist = std::sqrt(dist2);
-            const double w = std::clamp((r - dist) * kSs + 0.5, 0.0, 1.0);
-            if (w <= 0) continue;
-            const double d2 = std::min(dist2 * inv_r2, 1.0 - 1e-9);
-            const Eigen::Vector3d nrm(dx * inv_r, dy * inv_r, -std::sqrt(1 - d2));
-            const double lambert = light.dot(nrm);
-            double spec = std::max(0.0, nrm.dot(half_vec));
-            spec = specular_exponent == 32 ? Pow32(spec) : std::pow(spec, specular_exponent);
-            acc += w * (f0 + std::max(0.0, lambert) + ks * spec);
-            cover += w;
+          const A4 dist2 = dx2 + dy * dy;
+          const A4 ramp = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
+          const A4 w = (dist2 >= r_out2).select(A4::Zero(), (dist2 <= r_in2).select(1.0, ramp));
+          const A4 nz = -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
+          const double ny = dy * inv_r;
+          for (int s = 0; s < num; ++s) {
+            const Shading& sh = shadings[s];
+            const A4 lambert = (sh.light.x() * nx + sh.light.y() * ny) + sh.light.z() * nz;
+            A4 spec =
+                ((sh.half_vec.x() * nx + sh.half_vec.y() * ny) + sh.half_vec.z() * nz).max(0.0);
+            if (pow32) {
+              spec = Pow32(spec);
+            } else {
+              for (int i = 0; i < kSs; ++i) spec(i) = std::pow(spec(i), specular_exponent);
+            }
+            const A4 term = w * ((sh.f0 + lambert.max(0.0)) + sh.ks * spec);
+            for (int i = 0; i < kSs; ++i) acc[s] += term(i);
             if constexpr (kWithPlanes) {
-              if (known_light && lambert > 0) acc_light += w * known_light->dot(nrm);
-              acc_spec += w * spec;
+              if (known_light) {
+                const A4 lit =
+                    (known_light->x() * nx + known_light->y() * ny) + known_light->z() * nz;
+                const A4 t_light = (lambert > 0).select(w * lit, 0.0);
+                for (int i = 0; i < kSs; ++i) acc_light += t_light(i);
+              }
+              const A4 t_spec = w * spec;
+              for (int i = 0; i < kSs; ++i) acc_spec += t_spec(i);
             }
           }
+          for (int i = 0; i < kSs; ++i) cover += w(i);
         }
         const double a = cover / (kSs * kSs);
-        // The sensor saturates (a white highlight clips at 255 in every channel).
-        const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc / cover : 0.0);
-        const bool clipped = v > saturation;
-        sharp[o] = clipped ? saturation : v;
-        if constexpr (kWithPlanes) {
-          sharp[1 * area + o] = clipped ? 0.0 : a;
-          sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
-          sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+        for (int s = 0; s < num; ++s) {
+          // The sensor saturates (a white highlight clips at 255 in every channel).
+          const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc[s] / cover : 0.0);
+          const bool clipped = v > saturation;
+          sharp[s * area + o] = clipped ? saturation : v;
+          if constexpr (kWithPlanes) {
+            sharp[1 * area + o] = clipped ? 0.0 : a;
+            sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
+            sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+          }
         }
       }
-    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
-      if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
-      const double* sp = sharp.data() + k * area;
-      double* tp = tmp.data() + k * area;
-      double* mp = model.data() + k * area;
-      for (int y = 0; y < side; ++y)
-        for (int x = 0; x < side; ++x) {
-          double s = 0;
-          for (int t = -2; t <= 2; ++t)
-            s += kernel[t + 2] * sp[at(y, std::clamp(x + t, 0, side - 1))];
-          tp[at(y, x)] = s;
-        }
-      for (int y = 0; y < side; ++y)
-        for (int x = 0; x < side; ++x) {
-          double s = 0;
-          for (int t = -2; t <= 2; ++t)
-            s += kernel[t + 2] * tp[at(std::clamp(y + t, 0, side - 1), x)];
-          mp[at(y, x)] = s;
-        }
+  };
+  // Blurs sharp plane k into out (a box-sized plane), at the residual pixels only (the only
+  // ones read): the horizontal pass on the columns they need, the vertical at them. (They
+  // are 2 px inside the box, so neither pass reaches past its border.)
+  auto blur_plane = [&](int k, double* out) {
+    const double* sp = sharp.data() + k * area;
+    double* tp = tmp.data() + k * area;
+    for (int y = 0; y < side; ++y)
+      for (int x = 2; x < side - 2; ++x) {
+        const double* q = sp + at(y, x);
+        tp[at(y, x)] = kernel[0] * q[-2] + kernel[1] * q[-1] + kernel[2] * q[0] + kernel[3] * q[1] +
+                       kernel[4] * q[2];
+      }
+    for (const size_t o : pix) {
+      const double* q = tp + o;
+      const ptrdiff_t st = side;
+      out[o] = kernel[0] * q[-2 * st] + kernel[1] * q[-st] + kernel[2] * q[0] + kernel[3] * q[st] +
+               kernel[4] * q[2 * st];
     }
   };
-  // The residual pixels: the edge band, without the highlight's core or the box's border.
-  std::vector<size_t> pix;
-  const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
-  for (int y = 2; y < side - 2; ++y)
-    for (int x = 2; x < side - 2; ++x) {
-      const double dd = std::hypot(x - c0.x(), y - c0.y());
-      if (dd <= r0 + 1.8) pix.push_back(at(y, x));
+  auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
+    const Shading sh = shading_of(p);
+    render_sharp(p(0), p(1), std::max(0.3, p(2)), &sh, 1, with_planes);
+    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
+      if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
+      blur_plane(k, model.data() + k * area);
     }
+  };
   const int n = static_cast<int>(pix.size());
   if (n < 12) return fit;
   auto residuals = [&](const std::vector<double>& model, Eigen::VectorXd& res) {
@@ -266,7 +318,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   int n_core = 0;
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
-      if (std::hypot(x - c0.x(), y - c0.y()) < 0.6 * r0) {
+      if (std::sqrt((x - c0.x()) * (x - c0.x()) + (y - c0.y()) * (y - c0.y())) < 0.6 * r0) {
         core += data[at(y, x)];
         ++n_core;
       }
@@ -279,11 +331,8 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const int num_starts = known_light ? 1 : 2;
   Eigen::Matrix<double, Eigen::Dynamic, kParams> jac(n, kParams);
   Eigen::VectorXd res0(n), res1(n);
-  for (int si = 0; si < num_starts; ++si) {
-    const Eigen::Vector3d& l0 = starts[si];
-    Vec8 p;
-    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
-    if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
+  // One Levenberg-Marquardt run from `p`; the best run so far is kept.
+  auto run = [&](Vec8 p) {
     render(p, model_cur, std::true_type{});
     residuals(model_cur, res0);
     double cost = res0.squaredNorm(), lambda = 1e-2;
@@ -294,6 +343,23 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         } else if (linear(k, p)) {
           const double* dp = model_cur.data() + kPlaneOf[k] * area;
           for (int i = 0; i < n; ++i) jac(i, k) = -dp[pix[i]];
+        } else if (!known_light && k == 4) {
+          // The free light's three components: one outline, three shadings in one pass.
+          Shading sh[3];
+          double hk[3];
+          for (int m = 0; m < 3; ++m) {
+            Vec8 q = p;
+            hk[m] = 1e-2 * std::max(1.0, std::abs(p(4 + m)));
+            q(4 + m) += hk[m];
+            sh[m] = shading_of(q);
+          }
+          render_sharp(p(0), p(1), std::max(0.3, p(2)), sh, 3, std::false_type{});
+          for (int m = 0; m < 3; ++m) {
+            blur_plane(m, model_fd.data());
+            residuals(model_fd, res1);
+            jac.col(4 + m) = (res1 - res0) / hk[m];
+          }
+          k = 6;
         } else {
           Vec8 q = p;
           const double h = k < 3 ? 1e-3 : 1e-2 * std::max(1.0, std::abs(p(k)));
@@ -337,13 +403,46 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
       best_cost = cost;
       best_p = p;
     }
+  };
+  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
+  auto rms_of = [&](double cost) { return std::sqrt(cost / n) / contrast; };
+  // From the previous frame's fit of this bead: once, and it stands if it fits about as well.
+  bool warm_ok = false;
+  if (warm && warm->known_lamp == known_light.has_value()) {
+    // (The centre from `warm_centre` if given and near the start, e.g. the track's
+    // prediction.)
+    Eigen::Vector2d cw = c0;
+    if (warm_centre && (*warm_centre - start).norm() < 1.0)
+      cw = *warm_centre - Eigen::Vector2d(bx0, by0);
+    Vec8 p;
+    p << cw.x(), cw.y(), known_light ? r0 : warm->radius_px, warm->ambient, warm->light.x(),
+        warm->light.y(), warm->light.z(), warm->highlight;
+    if (known_light) p.segment<2>(5).setZero();
+    run(p);
+    warm_ok = rms_of(best_cost) <= warm_rms_ratio * warm->rms;
+  }
+  for (int si = 0; si < num_starts && !warm_ok; ++si) {
+    // The second start only where the first fits poorly: where it fits within a tenth of
+    // the residual bound, both starts reach the same minimum (0.008 px apart at most, the
+    // same residual to 1e-4, over the 363 fits of the tracker's hidden-bead test take).
+    if (si == 1 && rms_of(best_cost) <= second_start_rms) break;
+    const Eigen::Vector3d& l0 = starts[si];
+    Vec8 p;
+    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+    if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
+    run(p);
   }
   const Vec8 p = best_p;
   const double cost = best_cost;
   fit.centre = p.head<2>() + Eigen::Vector2d(bx0, by0);
   fit.radius_px = p(2);
-  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
-  fit.rms = std::sqrt(cost / n) / contrast;
+  fit.rms = rms_of(cost);
+  fit.params.radius_px = p(2);
+  fit.params.ambient = p(3);
+  fit.params.light = p.segment<3>(4);
+  fit.params.highlight = p(7);
+  fit.params.rms = fit.rms;
+  fit.params.known_lamp = known_light.has_value();
   fit.ok = (fit.centre - start).norm() < 2.0 && p(2) > 0.3 * r0 && p(2) < 2.5 * r0;
   fit.front_lit = known_light ? known_light->z() < 0 : p(6) < 0;
   return fit;
@@ -400,15 +499,27 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
 
   // 1. Coarse: the colour distance of each pixel to the window border's median colour, and
   // the integer centre maximising it over a disc of the expected radius.
-  std::vector<double> m[3];
+  // (The median of 8-bit values from their histogram: the value Median would pick.)
+  int hist[3][256] = {};
+  int border_count = 0;
   for (int y = 0; y < h; ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
+    const bool inner_row = y > 1 && y < h - 2;
     for (int x = 0; x < w; ++x) {
-      if (x > 1 && y > 1 && x < w - 2 && y < h - 2) continue;
-      for (int k = 0; k < 3; ++k) m[k].push_back(row[3 * x + k]);
+      if (inner_row && x > 1 && x < w - 2) {
+        x = w - 3;  // on to the row's right border
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) ++hist[k][row[3 * x + k]];
+      ++border_count;
     }
   }
-  const double border_bgr[3] = {Median(m[0]), Median(m[1]), Median(m[2])};
+  double border_bgr[3];
+  for (int k = 0; k < 3; ++k) {
+    int seen = 0, value = 0;
+    while (seen + hist[k][value] <= border_count / 2) seen += hist[k][value++];
+    border_bgr[k] = value;
+  }
   // A coloured bead (the splint's): only its colour's own saturation (the colour minus its
   // grey part) counts. A grey bar, the teeth or a dark backdrop next to it differ from the
   // border in brightness, not in that hue, and would otherwise draw the start off the bead.
@@ -604,7 +715,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       int k = 0;
       for (int y = 0; y < h; ++y)
         for (int x = 0; x < w; ++x)
-          if (std::hypot(x - centre.x(), y - centre.y()) < 0.6 * r0) {
+          if (std::sqrt((x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y())) <
+              0.6 * r0) {
             s += alpha_at(x, y);
             ++k;
           }
@@ -657,6 +769,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       b.rms_residual = s.rms;
       b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
       b.used_brightness = true;
+      b.shaded = s.params;
       if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
           b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
           b.rms_residual > opt.max_rms_residual ||
@@ -673,7 +786,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       return sphere_measurement(
           FitShadedSphere(bgr, window, wdir, plane.col(0).head<3>(), start, rs, opt.blur_sigma_px,
                           opt.specular_exponent, opt.sphere_iterations, prior.light_in_view,
-                          bars ? &bar_cover : nullptr, plane(3, 0)),
+                          prior.shaded_start, opt.warm_rms_ratio, std::nullopt,
+                          opt.second_start_rms, bars ? &bar_cover : nullptr, plane(3, 0)),
           start, false);
     };
     if (prior.light_in_view && prior.light_in_view->z() < 0 &&
@@ -686,10 +800,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
       // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
       // rim, as in the mirror's view) biases it toward the light.
-      const SphereFit s =
-          FitShadedSphere(bgr, window, wdir, plane.col(0).head<3>(), c, r0, opt.blur_sigma_px,
-                          opt.specular_exponent, opt.sphere_iterations, std::nullopt,
-                          bars ? &bar_cover : nullptr, plane(3, 0));
+      const SphereFit s = FitShadedSphere(
+          bgr, window, wdir, plane.col(0).head<3>(), c, r0, opt.blur_sigma_px,
+          opt.specular_exponent, opt.sphere_iterations, std::nullopt, prior.shaded_start,
+          opt.warm_rms_ratio, pred, opt.second_start_rms, bars ? &bar_cover : nullptr, plane(3, 0));
       if (s.front_lit) {
         if (auto b = sphere_measurement(s, c, true)) return *b;
       }
@@ -709,7 +823,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     if (model_highlight) {  // start at the band's largest excess over the no-highlight model
       double best_excess = 0;
       for (const EdgePixel& e : band) {
-        const double d = std::hypot(e.x - c.x(), e.y - c.y());
+        const double d = std::sqrt((e.x - c.x()) * (e.x - c.x()) + (e.y - c.y()) * (e.y - c.y()));
         if (d > r0) continue;
         const double excess = e.s_chroma - (1 - NormalCdf((r0 - d) * inv_sigma)) * e.chroma_level;
         if (excess > best_excess) {

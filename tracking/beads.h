@@ -40,6 +40,12 @@ struct BeadDetectorOptions {
   /// the bead material (32 for the synthetic scene's plastic beads).
   double specular_exponent = 32;
   int sphere_iterations = 8;
+  /// A shaded fit started from the previous frame's (BeadPrior::shaded_start) stands if its
+  /// RMS residual is at most this multiple of the previous one's.
+  double warm_rms_ratio = 1.25;
+  /// Without a known lamp the shaded fit tries two starts for the light's direction (it has
+  /// local minima in it); the second only if the first's RMS residual exceeds this.
+  double second_start_rms = 0.02;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
@@ -68,6 +74,16 @@ struct ImageStripe {
   double Coverage(const Eigen::Vector2d& p, double sigma_px) const;
 };
 
+/// A shaded-sphere fit's parameters apart from its centre (its radius, ambient level, light
+/// vector and highlight strength, in brightness grey levels) and its RMS residual: one frame's
+/// fit of a bead, to start the next frame's fit of the same bead from.
+struct ShadedSphereParams {
+  double radius_px = 0, ambient = 0, highlight = 0;
+  Eigen::Vector3d light = Eigen::Vector3d::Zero();  // with a known lamp: (strength, 0, 0)
+  double rms = 0;
+  bool known_lamp = false;  // fitted with the lamp's direction known (BeadPrior::light_in_view)
+};
+
 /// What is known of a bead before measuring it.
 struct BeadPrior {
   Eigen::Vector2d predicted_px = Eigen::Vector2d::Zero();
@@ -92,6 +108,11 @@ struct BeadPrior {
   /// a blurred band of a level of its own (fitted on the ring with the plane), so that the
   /// outline's fit sees bead against bar where the bar meets the bead.
   std::vector<ImageStripe> bars;
+  /// The previous frame's shaded-sphere fit of this bead (BeadMeasurement::shaded), if any:
+  /// the shaded fit then starts from it (from this frame's outline or coarse centre), once,
+  /// and falls back to its usual starts if that fit's residual is more than
+  /// `BeadDetectorOptions::warm_rms_ratio` times the previous one's.
+  std::optional<ShadedSphereParams> shaded_start;
 };
 
 enum class BeadStatus {
@@ -111,6 +132,8 @@ struct BeadMeasurement {
   double rms_residual = 0;       // of the fit, as a fraction of the contrast
   double ring_noise_grey = 0;    // the chroma's spread about the background model on the ring
   bool used_brightness = false;  // fitted as a shaded sphere (too little chroma around it)
+  /// The shaded fit's parameters (if used_brightness), for the next frame's start.
+  std::optional<ShadedSphereParams> shaded;
   bool found() const { return status == BeadStatus::kFound; }
 };
 
