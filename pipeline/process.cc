@@ -213,8 +213,19 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
                     beads = *s.StationFile("bead_layout");
   int total_frames = 0;
   for (const session::Take& t : todo) {
-    inputs.push_back({t.video_path, cal, rig, beads, s.TakeLabels(t.id), TakeName(s, t)});
+    inputs.push_back({t.video_path, cal, rig, beads, s.TakeLabels(t.id), TakeName(s, t), {}});
     total_frames += t.frame_count;
+  }
+  // The lamps, once for the session, from its first take (whether or not it is tracked
+  // already: a resumed run uses the same lamps); every take's tracker uses them.
+  std::string lamps_from;
+  if (!opt.track_take) {
+    const session::Take first = s.Takes().front();
+    const TakeTrackingInput in{first.video_path,   cal, rig, beads, s.TakeLabels(first.id),
+                               TakeName(s, first), {}};
+    const auto lamps = EstimateSessionLamps(in);
+    for (TakeTrackingInput& i : inputs) i.lamps = lamps;
+    lamps_from = lamps[0] ? "; the lamps from " + in.name : "; no lamp found in " + in.name;
   }
   int jobs =
       opt.jobs > 0 ? opt.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
@@ -322,7 +333,7 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
                      std::to_string(frames_done) + " frames on " + std::to_string(jobs) +
                      " threads; head frame in " + std::to_string(rep.frames_with_head) +
                      ", jaw in " + std::to_string(rep.frames_with_jaw) + ", lips in " +
-                     std::to_string(rep.frames_with_lips) + " frames");
+                     std::to_string(rep.frames_with_lips) + " frames" + lamps_from);
 }
 
 // Which columns of the table have no value at all.

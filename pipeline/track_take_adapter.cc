@@ -37,6 +37,63 @@ double Seconds(std::chrono::steady_clock::time_point a, std::chrono::steady_cloc
   return std::chrono::duration<double>(b - a).count();
 }
 
+// What every take's tracker starts from: the session's calibration, the view regions, the
+// bead layout, the take's clicks and the head pose they give.
+struct TakeSetup {
+  calib::CalibrationFile cal;
+  tracking::TrackingLayout layout;
+  std::array<cv::Rect, 2> regions;
+  std::vector<tracking::MarkerImages> clicks;
+  calib::Rigid3 start;
+};
+
+TakeSetup PrepareTake(const TakeTrackingInput& in) {
+  TakeSetup t;
+  t.cal = calib::ParseCalibration(in.calibration_json, in.name + ": session calibration");
+  const calib::RigFile rig = calib::ParseRig(in.rig_json, in.name + ": station file 'rig'");
+  t.layout = tracking::TrackingLayoutFromJson(in.bead_layout_json,
+                                              in.name + ": station file 'bead_layout'");
+  for (int v = 0; v < 2; ++v) {
+    const calib::ViewRegion& r =
+        rig.rig.Region(v == 0 ? calib::View::kFront : calib::View::kProfile);
+    t.regions[static_cast<size_t>(v)] = cv::Rect(r.x, r.y, r.width, r.height);
+  }
+
+  // The initial labelling: clicks on the first frame. The head pose to start from is the
+  // head frame these clicks give (the three references triangulated).
+  t.clicks.assign(t.layout.markers.size(), {});
+  for (const session::MarkerLabel& l : in.labels) {
+    const int i = t.layout.IndexOf(l.marker);
+    if (i < 0) throw InputError(in.name + ": labelling names an unknown marker '" + l.marker + "'");
+    if (l.view != 0 && l.view != 1)
+      throw InputError(in.name + ": labelling of " + l.marker + ": view must be 0 or 1");
+    t.clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(l.view)] =
+        Eigen::Vector2d(l.x, l.y);
+  }
+  const tracking::FrameGeometry start =
+      tracking::ComputeFrameGeometry(t.cal.cameras, t.layout, t.clicks);
+  if (!start.head_valid)
+    throw InputError(in.name +
+                     ": its labelling does not give a head frame (ref1, ref2 and ref3 must be "
+                     "clicked in both views)");
+  t.start = start.world_from_head;
+  return t;
+}
+
+// The tracker of a take: each view's lamp estimated on the first frame (or the session's, if
+// given) and every locked-on bead refined by its shading. On the 34-item session that halves
+// the skin points' and JawAdv's errors and finds 17 % more marker points, with no bead taken
+// for another (tests/pipeline/identity_test.cc, docs/tracking.md). The tracker's own default
+// leaves the lamps off (see TrackerOptions).
+tracking::Tracker MakeTakeTracker(const TakeSetup& t, const TakeTrackingInput& in) {
+  tracking::TrackerOptions topt;
+  topt.estimate_light = true;
+  topt.light_in_view = in.lamps;
+  tracking::Tracker tracker(t.cal.cameras, t.regions, t.layout, t.start, topt);
+  tracker.SetInitialImages(t.clicks);
+  return tracker;
+}
+
 }  // namespace
 
 ResultLayout TrackedResultLayout() {
@@ -67,48 +124,34 @@ TakeTrackingSummary TrackTake(
   return sum;
 }
 
+std::array<std::optional<Eigen::Vector3d>, 2> EstimateSessionLamps(const TakeTrackingInput& in,
+                                                                   int max_frames) {
+  capture::RecordingReader reader(in.video);
+  reader.Open();
+  reader.set_cache_frames(0);
+  const TakeSetup setup = PrepareTake(in);
+  TakeTrackingInput own = in;
+  own.lamps = {};
+  tracking::Tracker tracker = MakeTakeTracker(setup, own);
+  const int64_t n = std::min<int64_t>(reader.FrameCount(), max_frames);
+  capture::Frame frame;
+  for (int64_t f = 0; f < n; ++f) {
+    if (!reader.Read(frame)) break;
+    tracker.Track(f, frame.image);
+    if (tracker.light_in_view()[0] && tracker.light_in_view()[1]) break;
+  }
+  return tracker.light_in_view();
+}
+
 TakeTrackingSummary TrackTakeFrames(
     const TakeTrackingInput& in, int64_t frame_count,
     const std::function<bool(capture::Frame&)>& next_frame, int batch_frames,
     const std::function<void(std::vector<session::FrameResult>&&, bool)>& sink,
     const JobContext& job) {
   ARTIFACE_CHECK(batch_frames > 0);
-  const calib::CalibrationFile cal =
-      calib::ParseCalibration(in.calibration_json, in.name + ": session calibration");
-  const calib::RigFile rig = calib::ParseRig(in.rig_json, in.name + ": station file 'rig'");
-  const tracking::TrackingLayout layout = tracking::TrackingLayoutFromJson(
-      in.bead_layout_json, in.name + ": station file 'bead_layout'");
-  std::array<cv::Rect, 2> regions;
-  for (int v = 0; v < 2; ++v) {
-    const calib::ViewRegion& r =
-        rig.rig.Region(v == 0 ? calib::View::kFront : calib::View::kProfile);
-    regions[static_cast<size_t>(v)] = cv::Rect(r.x, r.y, r.width, r.height);
-  }
-
-  // The initial labelling: clicks on the first frame. The head pose to start from is the
-  // head frame these clicks give (the three references triangulated).
-  std::vector<tracking::MarkerImages> clicks(layout.markers.size());
-  for (const session::MarkerLabel& l : in.labels) {
-    const int i = layout.IndexOf(l.marker);
-    if (i < 0) throw InputError(in.name + ": labelling names an unknown marker '" + l.marker + "'");
-    if (l.view != 0 && l.view != 1)
-      throw InputError(in.name + ": labelling of " + l.marker + ": view must be 0 or 1");
-    clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(l.view)] =
-        Eigen::Vector2d(l.x, l.y);
-  }
-  const tracking::FrameGeometry start = tracking::ComputeFrameGeometry(cal.cameras, layout, clicks);
-  if (!start.head_valid)
-    throw InputError(in.name +
-                     ": its labelling does not give a head frame (ref1, ref2 and ref3 must be "
-                     "clicked in both views)");
-  // Each view's lamp is estimated on the first frame and every locked-on bead refined by its
-  // shading: on the 34-item session it halves the skin points' and JawAdv's errors and finds
-  // 17 % more marker points, with no bead taken for another (tests/pipeline/identity_test.cc,
-  // docs/tracking.md). The tracker's own default leaves it off (see TrackerOptions).
-  tracking::TrackerOptions topt;
-  topt.estimate_light = true;
-  tracking::Tracker tracker(cal.cameras, regions, layout, start.world_from_head, topt);
-  tracker.SetInitialImages(clicks);
+  const TakeSetup setup = PrepareTake(in);
+  const tracking::TrackingLayout& layout = setup.layout;
+  tracking::Tracker tracker = MakeTakeTracker(setup, in);
 
   // Where each output point comes from: the skin markers by name; lips are not tracked.
   const ResultLayout out_layout = TrackedResultLayout();
@@ -175,8 +218,8 @@ TakeTrackingSummary TrackTakeFrames(
     bool lips_ok = false;
     if (g.head_valid) {
       tracking::LipResult lr =
-          tracking::MeasureLips(frame.image, cal.cameras, regions, g.world_from_head, lip_options,
-                                have_previous_lips ? &previous_lips : nullptr);
+          tracking::MeasureLips(frame.image, setup.cal.cameras, setup.regions, g.world_from_head,
+                                lip_options, have_previous_lips ? &previous_lips : nullptr);
       have_previous_lips = lr.status == tracking::LipStatus::kOk;
       if (lr.status == tracking::LipStatus::kOk) {
         lips_ok = true;

@@ -5,11 +5,15 @@
 // the lips from tracking::MeasureLips on every frame with a head frame.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include <Eigen/Core>
 
 #include "capture/frame_source.h"
 #include "pipeline/assemble.h"
@@ -34,6 +38,9 @@ struct TakeTrackingInput {
   std::string bead_layout_json;  ///< station file "bead_layout"
   std::vector<session::MarkerLabel> labels;  ///< clicks on the first frame's markers
   std::string name;                          ///< for messages, e.g. "take 3 (apa)"
+  /// Each view's lamp direction (its camera frame), if known for the session
+  /// (EstimateSessionLamps): the take's tracker uses it instead of estimating its own.
+  std::array<std::optional<Eigen::Vector3d>, 2> lamps;
 };
 
 /// What the tracking of a take gave, over all its frames.
@@ -69,5 +76,13 @@ TakeTrackingSummary TrackTakeFrames(
     const std::function<bool(capture::Frame&)>& next_frame, int batch_frames,
     const std::function<void(std::vector<session::FrameResult>&&, bool last)>& sink,
     const JobContext& job);
+
+/// The station's lamps, once for a session: each view's lamp direction as the tracker
+/// estimates it on the first frames of `input`'s take (up to `max_frames`), nothing for a view
+/// where it was not found. The lamps do not move between takes; estimating them in every
+/// take cost about two thirds of a 16-frame take's tracking (docs/tracking.md). Throws
+/// InputError as TrackTake does.
+std::array<std::optional<Eigen::Vector3d>, 2> EstimateSessionLamps(const TakeTrackingInput& input,
+                                                                   int max_frames = 8);
 
 }  // namespace artiface::pipeline

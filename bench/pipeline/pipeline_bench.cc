@@ -98,9 +98,19 @@ const TakeTrackingInput& OverlapTake() {
       return fs::path(t.video_path).parent_path().filename() == "apa";
     });
     if (it == takes.end()) throw InputError("bench: the study has no take 'apa'");
-    return TakeTrackingInput{it->video_path,        *s.CurrentCalibration(),
-                             *s.StationFile("rig"), *s.StationFile("bead_layout"),
-                             s.TakeLabels(it->id),  "take apa"};
+    auto input_of = [&](const session::Take& t) {
+      return TakeTrackingInput{t.video_path,
+                               *s.CurrentCalibration(),
+                               *s.StationFile("rig"),
+                               *s.StationFile("bead_layout"),
+                               s.TakeLabels(t.id),
+                               "take " + std::to_string(t.id),
+                               {}};
+    };
+    // As `session process` does: the lamps once, from the session's first take.
+    TakeTrackingInput apa = input_of(*it);
+    apa.lamps = EstimateSessionLamps(input_of(takes.front()));
+    return apa;
   }();
   return in;
 }

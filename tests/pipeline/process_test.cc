@@ -387,9 +387,13 @@ TEST_F(PipelineTest, TrackTakeDecodingAheadMatchesSequentialAndFailsAtACorruptFr
   CalibrateOnly(db);
   session::SessionStore s(db.string());
   const session::Take take = s.Takes().at(0);
-  TakeTrackingInput in{take.video_path,       *s.CurrentCalibration(),
-                       *s.StationFile("rig"), *s.StationFile("bead_layout"),
-                       s.TakeLabels(take.id), "take " + std::to_string(take.id)};
+  TakeTrackingInput in{take.video_path,
+                       *s.CurrentCalibration(),
+                       *s.StationFile("rig"),
+                       *s.StationFile("bead_layout"),
+                       s.TakeLabels(take.id),
+                       "take " + std::to_string(take.id),
+                       {}};
   using Results = std::vector<session::FrameResult>;
   const auto into = [](Results& out) {
     return [&out](Results&& batch, bool) {

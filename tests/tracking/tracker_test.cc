@@ -135,7 +135,7 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_
   // not measured there).
   EXPECT_EQ(swaps, 0);
   // Not yet the criterion (precision >= 0.99): the detector refuses visible beads in
-  // the profile view now and then (false "hidden" flags; precision 0.91 here, 0.86 with the
+  // the profile view now and then (false "hidden" flags; precision 0.91 here, 0.87 with the
   // lamps): skin15 touching the painted lips, skin17 half under skin12's occluder
   // (docs/tracking.md). This bound guards what holds today.
   EXPECT_GE(precision, min_precision);
