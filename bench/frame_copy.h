@@ -34,4 +34,23 @@ inline void ReportPerFrame(benchmark::State& state, double seconds, int64_t fram
   state.counters["x_memcpy"] = per_frame / memcpy_s;
 }
 
+/// Runs `step(f, k)` once per benchmark iteration for frames f = 1, 2, ... of a take of
+/// `frames` frames played forward and back (k, its index in the take: the motion stays
+/// continuous), and reports the time per frame (ReportPerFrame).
+template <class Step>
+void TimeForwardAndBack(benchmark::State& state, size_t frames, Step step) {
+  const size_t period = 2 * frames - 2;
+  size_t f = 1;
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    const size_t k = f % period < frames ? f % period : period - f % period;
+    step(f, k);
+    ++f;
+    ++n;
+  }
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+
 }  // namespace artiface::bench

@@ -50,20 +50,11 @@ void BM_LipsLockedOn(benchmark::State& state) {
   const Fixture& fx = GetFixture();
   LipResult previous =
       MeasureLips(fx.frames[0], fx.cameras, fx.regions, fx.truths[0].world_from_head, LipOptions{});
-  size_t f = 1;
-  int64_t n = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (auto _ : state) {
-    const size_t period = 2 * fx.frames.size() - 2;
-    const size_t k = f % period < fx.frames.size() ? f % period : period - f % period;
+  bench::TimeForwardAndBack(state, fx.frames.size(), [&](size_t, size_t k) {
     previous = MeasureLips(fx.frames[k], fx.cameras, fx.regions, fx.truths[k].world_from_head,
                            LipOptions{}, &previous);
     benchmark::DoNotOptimize(previous.pro_top);
-    ++f;
-    ++n;
-  }
-  ReportPerFrame(state,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  });
 }
 BENCHMARK(BM_LipsLockedOn)->Unit(benchmark::kMillisecond);
 

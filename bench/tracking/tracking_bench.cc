@@ -28,6 +28,7 @@ namespace artiface::tracking {
 namespace {
 
 using bench::ReportPerFrame;
+using bench::TimeForwardAndBack;
 
 struct Fixture {
   synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
@@ -85,19 +86,9 @@ void BM_TrackLockedOn(benchmark::State& state) {
   const Fixture& fx = GetFixture();
   Tracker tracker = fx.MakeTracker(OptionsFor(state));
   tracker.Track(0, fx.frames[0]);
-  size_t f = 1;
-  int64_t n = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (auto _ : state) {
-    // Run forward and back so that the motion stays continuous.
-    const size_t period = 2 * fx.frames.size() - 2;
-    const size_t k = f % period < fx.frames.size() ? f % period : period - f % period;
+  TimeForwardAndBack(state, fx.frames.size(), [&](size_t f, size_t k) {
     benchmark::DoNotOptimize(tracker.Track(static_cast<int64_t>(f), fx.frames[k]));
-    ++f;
-    ++n;
-  }
-  ReportPerFrame(state,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  });
 }
 BENCHMARK(BM_TrackLockedOn)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
 
@@ -145,18 +136,9 @@ void BM_AllStepsLockedOn(benchmark::State& state) {
   const Fixture& fx = GetFixture();
   AllSteps steps(fx.MakeTracker(OptionsFor(state)));
   steps.Run(fx, 0, fx.frames[0]);
-  size_t f = 1;
-  int64_t n = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (auto _ : state) {
-    const size_t period = 2 * fx.frames.size() - 2;
-    const size_t k = f % period < fx.frames.size() ? f % period : period - f % period;
+  TimeForwardAndBack(state, fx.frames.size(), [&](size_t f, size_t k) {
     benchmark::DoNotOptimize(steps.Run(fx, static_cast<int64_t>(f), fx.frames[k]));
-    ++f;
-    ++n;
-  }
-  ReportPerFrame(state,
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+  });
 }
 BENCHMARK(BM_AllStepsLockedOn)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMillisecond);
 
