@@ -85,10 +85,11 @@ TakeSetup PrepareTake(const TakeTrackingInput& in) {
 // the skin points' and JawAdv's errors and finds 17 % more marker points, with no bead taken
 // for another (tests/pipeline/identity_test.cc, docs/tracking.md). The tracker's own default
 // leaves the lamps off (see TrackerOptions).
-tracking::Tracker MakeTakeTracker(const TakeSetup& t, const TakeTrackingInput& in) {
+tracking::Tracker MakeTakeTracker(const TakeSetup& t,
+                                  const std::array<std::optional<Eigen::Vector3d>, 2>& lamps) {
   tracking::TrackerOptions topt;
   topt.estimate_light = true;
-  topt.light_in_view = in.lamps;
+  topt.light_in_view = lamps;
   tracking::Tracker tracker(t.cal.cameras, t.regions, t.layout, t.start, topt);
   tracker.SetInitialImages(t.clicks);
   return tracker;
@@ -130,9 +131,7 @@ std::array<std::optional<Eigen::Vector3d>, 2> EstimateSessionLamps(const TakeTra
   reader.Open();
   reader.set_cache_frames(0);
   const TakeSetup setup = PrepareTake(in);
-  TakeTrackingInput own = in;
-  own.lamps = {};
-  tracking::Tracker tracker = MakeTakeTracker(setup, own);
+  tracking::Tracker tracker = MakeTakeTracker(setup, {});
   const int64_t n = std::min<int64_t>(reader.FrameCount(), max_frames);
   capture::Frame frame;
   for (int64_t f = 0; f < n; ++f) {
@@ -151,7 +150,7 @@ TakeTrackingSummary TrackTakeFrames(
   ARTIFACE_CHECK(batch_frames > 0);
   const TakeSetup setup = PrepareTake(in);
   const tracking::TrackingLayout& layout = setup.layout;
-  tracking::Tracker tracker = MakeTakeTracker(setup, in);
+  tracking::Tracker tracker = MakeTakeTracker(setup, in.lamps);
 
   // Where each output point comes from: the skin markers by name; lips are not tracked.
   const ResultLayout out_layout = TrackedResultLayout();

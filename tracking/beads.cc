@@ -55,6 +55,23 @@ double Median(std::vector<double>& v) {
 
 double NormalCdf(double z) { return 0.5 * std::erfc(-z * M_SQRT1_2); }
 
+// A pixel's chroma `q` against the segment from the bead's chroma (none) to a background's
+// `bg`: how far along it and how far off it (grey levels; both 0 for a background without
+// chroma). A pixel of the bead's edge mixes the two, so it lies on the segment.
+struct SegmentPosition {
+  double along = 0, across = 0;
+};
+SegmentPosition AgainstChromaSegment(const Eigen::Vector2d& q, const Eigen::Vector2d& bg) {
+  const double level = bg.norm();
+  if (!(level > 1e-6)) return {};
+  return {q.dot(bg) / level, std::abs(q.x() * bg.y() - q.y() * bg.x()) / level};
+}
+// Within `gate` of the segment of length `level`: bead, background or a mix, not another
+// object (the painted lips, another bead's highlight).
+bool OnChromaSegment(const SegmentPosition& s, double level, double gate) {
+  return s.across <= gate && s.along <= level + gate && s.along >= -gate;
+}
+
 // The window's pixels projected on the chroma basis: two channels, row-major.
 struct ChromaPatch {
   cv::Rect window;
@@ -103,9 +120,8 @@ T Pow32(T x) {
 struct SphereFit {
   bool ok = false;
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
-  double radius_px = 0, rms = 0;
-  bool front_lit = false;  // the fitted light is on the camera's side of the bead
-  ShadedSphereParams params;
+  bool front_lit = false;     // the fitted light is on the camera's side of the bead
+  ShadedSphereParams params;  // its radius, levels, light and RMS residual
 };
 
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
@@ -435,13 +451,11 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   const Vec8 p = best_p;
   const double cost = best_cost;
   fit.centre = p.head<2>() + Eigen::Vector2d(bx0, by0);
-  fit.radius_px = p(2);
-  fit.rms = rms_of(cost);
   fit.params.radius_px = p(2);
   fit.params.ambient = p(3);
   fit.params.light = p.segment<3>(4);
   fit.params.highlight = p(7);
-  fit.params.rms = fit.rms;
+  fit.params.rms = rms_of(cost);
   fit.params.known_lamp = known_light.has_value();
   fit.ok = (fit.centre - start).norm() < 2.0 && p(2) > 0.3 * r0 && p(2) < 2.5 * r0;
   fit.front_lit = known_light ? known_light->z() < 0 : p(6) < 0;
@@ -546,31 +560,41 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   for (int dy = -ri; dy <= ri; ++dy)
     for (int dx = -ri; dx <= ri; ++dx)
       if (dx * dx + dy * dy <= r0 * r0) disc.push_back(dy * w + dx);
-  double best = -1;
-  int coarse_x = 0, coarse_y = 0;
+  // Calls f(cx, cy) for every integer centre within the search radius of the prediction
+  // whose disc of `margin` px stays inside the window.
   const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
   const int px = static_cast<int>(std::lround(pred.x())),
             py = static_cast<int>(std::lround(pred.y()));
-  for (int cy = py - s_r; cy <= py + s_r; ++cy) {
-    for (int cx = px - s_r; cx <= px + s_r; ++cx) {
-      if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
-          opt.search_radius_px * opt.search_radius_px + 1)
-        continue;
-      if (cx - ri < 0 || cy - ri < 0 || cx + ri >= w || cy + ri >= h) continue;
-      double sum = 0;
-      const int base = cy * w + cx;
-      for (int off : disc) sum += cover[static_cast<size_t>(base + off)];
-      if (sum > best) {
-        best = sum;
-        coarse_x = cx;
-        coarse_y = cy;
+  auto for_each_centre = [&](int margin, auto&& f) {
+    for (int cy = py - s_r; cy <= py + s_r; ++cy)
+      for (int cx = px - s_r; cx <= px + s_r; ++cx) {
+        if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
+            opt.search_radius_px * opt.search_radius_px + 1)
+          continue;
+        if (cx - margin < 0 || cy - margin < 0 || cx + margin >= w || cy + margin >= h) continue;
+        f(cx, cy);
       }
+  };
+  double best = -1;
+  int coarse_x = 0, coarse_y = 0;
+  for_each_centre(ri, [&](int cx, int cy) {
+    double sum = 0;
+    const int base = cy * w + cx;
+    for (int off : disc) sum += cover[static_cast<size_t>(base + off)];
+    if (sum > best) {
+      best = sum;
+      coarse_x = cx;
+      coarse_y = cy;
     }
-  }
+  });
   if (best < opt.min_contrast_grey * static_cast<double>(disc.size())) {
     early.status = BeadStatus::kNotFound;
     return early;
   }
+
+  // The gate (grey levels) of OnChromaSegment for the second start's robust fit.
+  const double segment_gate =
+      4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
 
   // 2.-5. The fit from a coarse centre, its sub-pixel start the centroid of `weights` there.
   auto measure_from = [&](int best_x, int best_y, const std::vector<float>& weights,
@@ -647,8 +671,6 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // The second start's ring (robust): pixels whose chroma is far from the ring's median
     // chroma off the segment from the bead (no chroma) to it (the painted lips, another
     // bead's highlight) are set aside first; those of less chroma (an occluder) are kept.
-    const double robust_gate =
-        4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
     if (robust) {
       std::vector<double> m1, m2;
       for (const RingPixel& rp : ring) {
@@ -658,14 +680,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       const Eigen::Vector2d median(Median(m1), Median(m2));
       const double level = median.norm();
       size_t kept = 0;
-      for (size_t i = 0; i < ring.size(); ++i) {
-        const Eigen::Vector2d q = ring[i].q.tail<2>();
-        const double along = level > 1e-6 ? q.dot(median) / level : 0.0;
-        const double across =
-            level > 1e-6 ? std::abs(q.x() * median.y() - q.y() * median.x()) / level : 0.0;
-        kept += (use[i] = across <= robust_gate && along <= level + robust_gate &&
-                          along >= -robust_gate);
-      }
+      for (size_t i = 0; i < ring.size(); ++i)
+        kept += (use[i] = OnChromaSegment(AgainstChromaSegment(ring[i].q.tail<2>(), median), level,
+                                          segment_gate));
       if (kept < 12) return early;
     }
     for (int pass = 0; pass < 2; ++pass) {
@@ -748,11 +765,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
         const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
         // Robust: a pixel of the band mixes the bead (no chroma) and the background, so its
         // chroma lies on the segment between them; far off it, it is another object.
-        if (robust && level > 1e-6) {
-          const double along = q.dot(chroma_bg) / level;
-          const double across = std::abs(q.x() * chroma_bg.y() - q.y() * chroma_bg.x()) / level;
-          if (across > robust_gate || along > level + robust_gate || along < -robust_gate) continue;
-        }
+        if (robust && level > 1e-6 &&
+            !OnChromaSegment(AgainstChromaSegment(q, chroma_bg), level, segment_gate))
+          continue;
         band.push_back({static_cast<double>(x), static_cast<double>(y),
                         level > 1e-6 ? q.dot(chroma_bg) / level : 0.0, level});
       }
@@ -765,8 +780,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       if (!s.ok) return std::nullopt;
       BeadMeasurement b;
       b.centre_px = s.centre + Eigen::Vector2d(window.x, window.y);
-      b.radius_px = s.radius_px;
-      b.rms_residual = s.rms;
+      b.radius_px = s.params.radius_px;
+      b.rms_residual = s.params.rms;
       b.contrast_grey = std::abs(f_core_estimate(start) - plane(2, 0));
       b.used_brightness = true;
       b.shaded = s.params;
@@ -985,15 +1000,13 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   const Eigen::Vector2d border_chroma(Median(b1), Median(b2));
   const double border_level = border_chroma.norm();
   if (border_level < opt.min_contrast_grey) return first;
-  const double gate = 4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
   std::vector<float> fraction(static_cast<size_t>(w * h));
   for (size_t k = 0; k < fraction.size(); ++k) {
-    const Eigen::Vector2d q(patch.q1[k], patch.q2[k]);
-    const double along = q.dot(border_chroma) / border_level;
-    const double across =
-        std::abs(q.x() * border_chroma.y() - q.y() * border_chroma.x()) / border_level;
-    fraction[k] = static_cast<float>(
-        across > gate || along < -gate ? 1.0 : std::clamp(along / border_level, 0.0, 1.0));
+    const SegmentPosition sp =
+        AgainstChromaSegment(Eigen::Vector2d(patch.q1[k], patch.q2[k]), border_chroma);
+    fraction[k] = static_cast<float>(sp.across > segment_gate || sp.along < -segment_gate
+                                         ? 1.0
+                                         : std::clamp(sp.along / border_level, 0.0, 1.0));
   }
   const double s_in = r0 + 1, s_out = r0 + 2.5;
   const int so = static_cast<int>(std::ceil(s_out));
@@ -1006,28 +1019,22 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   double best_step = -1, best_surround = 0;
   std::vector<double> around_v(surround.size());
   int step_x = -1, step_y = -1;
-  for (int cy = py - s_r; cy <= py + s_r; ++cy) {
-    for (int cx = px - s_r; cx <= px + s_r; ++cx) {
-      if ((cx - pred.x()) * (cx - pred.x()) + (cy - pred.y()) * (cy - pred.y()) >
-          opt.search_radius_px * opt.search_radius_px + 1)
-        continue;
-      if (cx - so < 0 || cy - so < 0 || cx + so >= w || cy + so >= h) continue;
-      const int base = cy * w + cx;
-      for (size_t k = 0; k < surround.size(); ++k)
-        around_v[k] = fraction[static_cast<size_t>(base + surround[k])];
-      const double around = Median(around_v);
-      double in = 0;
-      for (int off : disc)
-        in += std::min(around, static_cast<double>(fraction[static_cast<size_t>(base + off)]));
-      in /= static_cast<double>(disc.size());
-      if (around - in > best_step) {
-        best_step = around - in;
-        best_surround = around;
-        step_x = cx;
-        step_y = cy;
-      }
+  for_each_centre(so, [&](int cx, int cy) {
+    const int base = cy * w + cx;
+    for (size_t k = 0; k < surround.size(); ++k)
+      around_v[k] = fraction[static_cast<size_t>(base + surround[k])];
+    const double around = Median(around_v);
+    double in = 0;
+    for (int off : disc)
+      in += std::min(around, static_cast<double>(fraction[static_cast<size_t>(base + off)]));
+    in /= static_cast<double>(disc.size());
+    if (around - in > best_step) {
+      best_step = around - in;
+      best_surround = around;
+      step_x = cx;
+      step_y = cy;
     }
-  }
+  });
   if (step_x < 0 || best_step * border_level < 0.5 * opt.min_contrast_grey ||
       (step_x == coarse_x && step_y == coarse_y))
     return first;

@@ -106,7 +106,8 @@ struct BeadPrior {
   /// Straight bars of another object over the background next to the bead, whose place is
   /// known: the splint's arms leaving a splint marker. The local background takes them in as
   /// a blurred band of a level of its own (fitted on the ring with the plane), so that the
-  /// outline's fit sees bead against bar where the bar meets the bead.
+  /// outline's fit sees bead against bar where the bar meets the bead. Each bar runs from the
+  /// bead's centre to `to_px`: the measure puts its `from_px` at the bead's sub-pixel start.
   std::vector<ImageStripe> bars;
   /// The previous frame's shaded-sphere fit of this bead (BeadMeasurement::shaded), if any:
   /// the shaded fit then starts from it (from this frame's outline or coarse centre), once,

@@ -60,8 +60,8 @@ struct TrackerOptions {
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
-  /// tracker's hidden-bead test take it lets a hidden bead be measured at its occluder's edge
-  /// in 2 frames, and that is not resolved yet. The session pipeline turns it on (no wrong
+  /// tracker's hidden-bead test take it flags more visible beads as hidden (precision 0.87
+  /// against 0.91), and why is not understood yet. The session pipeline turns it on (no wrong
   /// identity over the 34-item session, tests/pipeline/identity_test.cc), as does
   /// `artiface track --lamps`.
   bool estimate_light = false;
@@ -170,12 +170,10 @@ class Tracker {
   TrackingLayout layout_;
   TrackerOptions options_;
   std::vector<MarkerTrack> tracks_;
-  std::vector<std::vector<size_t>> neighbours_;
-  std::array<double, 2> noise_grey_{0, 0};
-  std::array<std::vector<char>, 2>
-      overlap_at_rest_;  // per view and marker  // per view, the beads' median ring noise (0: none
-                         // yet)  // per skin marker, the nearest at rest
-  calib::Rigid3 world_from_head_;  // last valid (or initial)
+  std::vector<std::vector<size_t>> neighbours_;  // per skin marker, the nearest at rest
+  std::array<double, 2> noise_grey_{0, 0};  // per view, the beads' median ring noise (0: none yet)
+  std::array<std::vector<char>, 2> overlap_at_rest_;  // per view and marker
+  calib::Rigid3 world_from_head_;                     // last valid (or initial)
   std::optional<calib::Rigid3> head_from_splint_;
 };
 
