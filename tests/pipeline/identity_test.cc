@@ -48,6 +48,11 @@ TEST(Identity, NoBeadIsTakenForAnotherOverA34ItemSession) {
                 r.name.c_str(), r.compared, r.missing, r.rms, r.max, ComparisonTolerance(r.name));
     EXPECT_GT(r.compared, 0) << r.name;
     EXPECT_LE(r.rms, ComparisonTolerance(r.name)) << r.name;
+    // Issue 5's bound on the five measures, tracked from video: within 0.1 mm RMS of the truth.
+    if (r.name == "JawHei" || r.name == "JawAdv" || r.name == "ProTop" || r.name == "LipHei" ||
+        r.name == "LipTop") {
+      EXPECT_LE(r.rms, 0.1) << r.name;
+    }
     // Skin beads on the face's outline are not measured in the profile view (docs/status.md);
     // closed lips have no LipTop. Everything else is recovered for every item.
     if (r.name != "skin" && r.name != "LipTop") {
