@@ -20,6 +20,13 @@ Eigen::Vector2d NormalisedFromPixel(const ViewCamera& camera, const Eigen::Vecto
 Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
                                const Eigen::Vector2d& front_px, const Eigen::Vector2d& profile_px,
                                double pixel_sigma_px) {
+  return TriangulatePoint(cameras, front_px, profile_px,
+                          std::array<double, 2>{pixel_sigma_px, pixel_sigma_px});
+}
+
+Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
+                               const Eigen::Vector2d& front_px, const Eigen::Vector2d& profile_px,
+                               const std::array<double, 2>& view_sigma_px) {
   Triangulation out;
   const std::array<Eigen::Vector2d, 2> px{front_px, profile_px};
   // Linear solution in normalised coordinates: x * P3 - P1 = 0, y * P3 - P2 = 0.
@@ -30,10 +37,11 @@ Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
     const Eigen::Matrix<double, 3, 4>& p = cameras[v].cam_from_world;
     const Eigen::Matrix<double, 1, 4> r0 = n.x() * p.row(2) - p.row(0);
     const Eigen::Matrix<double, 1, 4> r1 = n.y() * p.row(2) - p.row(1);
-    a.row(2 * v) = r0.head<3>();
-    b(2 * v) = -r0(3);
-    a.row(2 * v + 1) = r1.head<3>();
-    b(2 * v + 1) = -r1(3);
+    const double w = 1 / view_sigma_px[static_cast<size_t>(v)];
+    a.row(2 * v) = w * r0.head<3>();
+    b(2 * v) = -w * r0(3);
+    a.row(2 * v + 1) = w * r1.head<3>();
+    b(2 * v + 1) = -w * r1(3);
   }
   Eigen::Vector3d x = (a.transpose() * a).ldlt().solve(a.transpose() * b);
   // Gauss-Newton on the pixel residuals, Jacobian by the chain rule through the camera.
@@ -48,7 +56,8 @@ Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
       const Eigen::Vector3d pc = m * pt + cameras[v].cam_from_world.col(3);
       if (pc.z() <= 1e-9) ok = false;
       const Eigen::Vector2d uv = ProjectWithParams<double>(k[v].data(), pc.x(), pc.y(), pc.z());
-      r.segment<2>(2 * v) = uv - px[v];
+      const double w = 1 / view_sigma_px[static_cast<size_t>(v)];
+      r.segment<2>(2 * v) = w * (uv - px[v]);
       // d(uv)/d(pc) by central differences of the (smooth) projection: 6 evaluations.
       Eigen::Matrix<double, 2, 3> d;
       for (int c = 0; c < 3; ++c) {
@@ -60,7 +69,7 @@ Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
                     ProjectWithParams<double>(k[v].data(), lo.x(), lo.y(), lo.z())) /
                    (2 * h);
       }
-      j.block<2, 3>(2 * v, 0) = d * m;
+      j.block<2, 3>(2 * v, 0) = w * d * m;
     }
     return ok;
   };
@@ -75,9 +84,13 @@ Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
   ok = ok && linearise(x);
   out.point_mm = x;
   out.valid = ok && x.allFinite();
-  for (int v = 0; v < 2; ++v) out.residual_px[v] = r.segment<2>(2 * v);
-  out.rms_residual_px = std::sqrt(0.5 * r.squaredNorm());
-  out.covariance_mm2 = pixel_sigma_px * pixel_sigma_px * (j.transpose() * j).inverse();
+  double ss = 0;
+  for (int v = 0; v < 2; ++v) {
+    out.residual_px[v] = view_sigma_px[static_cast<size_t>(v)] * r.segment<2>(2 * v);
+    ss += out.residual_px[v].squaredNorm();
+  }
+  out.rms_residual_px = std::sqrt(0.5 * ss);
+  out.covariance_mm2 = (j.transpose() * j).inverse();
   out.uncertainty_mm = std::sqrt(std::max(0.0, out.covariance_mm2.trace()));
   return out;
 }

@@ -32,6 +32,13 @@ Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
                                const Eigen::Vector2d& front_px, const Eigen::Vector2d& profile_px,
                                double pixel_sigma_px);
 
+/// As above, with each view's own image noise (front, profile; px per coordinate): each
+/// view's residuals weighted by 1/sigma^2, so the better-measured view holds the point where
+/// the two rays do not meet. rms_residual_px stays the unweighted pixel RMS.
+Triangulation TriangulatePoint(const std::array<ViewCamera, 2>& cameras,
+                               const Eigen::Vector2d& front_px, const Eigen::Vector2d& profile_px,
+                               const std::array<double, 2>& view_sigma_px);
+
 /// The normalised, undistorted image point (x/z, y/z in the camera) of a pixel.
 Eigen::Vector2d NormalisedFromPixel(const ViewCamera& camera, const Eigen::Vector2d& pixel);
 

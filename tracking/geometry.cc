@@ -61,8 +61,8 @@ namespace {
 // `reference_rotation`. Returns the pose and half the length mismatch (mm) as the fit's
 // residual.
 std::optional<std::pair<calib::Rigid3, double>> PoseFromTwoPointsAndRays(
-    const std::array<calib::ViewCamera, 2>& cameras, const TrackingLayout& layout,
-    MarkerKind kind, const std::vector<MarkerImages>& images,
+    const std::array<calib::ViewCamera, 2>& cameras, const TrackingLayout& layout, MarkerKind kind,
+    const std::vector<MarkerImages>& images,
     const std::vector<std::optional<Eigen::Vector3d>>& parent_mm,
     const calib::Rigid3& world_from_parent, const Eigen::Matrix3d& reference_rotation,
     double max_rotation_rad, double max_residual_px) {
@@ -151,6 +151,89 @@ std::optional<std::pair<calib::Rigid3, double>> PoseFromTwoPointsAndRays(
   return std::make_pair(p_l, 0.5 * length_error);
 }
 
+// The RMS distance (mm) of `pose * from[i]` to `to[i]`.
+double RmsDistance(const calib::Rigid3& pose, const std::vector<Eigen::Vector3d>& from,
+                   const std::vector<Eigen::Vector3d>& to) {
+  double ss = 0;
+  for (size_t i = 0; i < from.size(); ++i) ss += (pose * from[i] - to[i]).squaredNorm();
+  return std::sqrt(ss / static_cast<double>(from.size()));
+}
+
+// The pose of a group (parent_from_layout, the parent's world pose `world_from_parent`)
+// minimising the reprojection error of its triangulated markers' images in both views, by
+// Gauss-Newton from `start` (a rigid fit of the triangulated points). The fit of 3D points
+// weighs every direction alike; the images weigh each view's measurement as it was made, so
+// the depth a view does not see is left to the other. Each view's images are weighted by
+// 1/sigma^2 of that view. Gives `start` back where fewer than three markers take part.
+calib::Rigid3 RefinePoseOnImages(const std::array<calib::ViewCamera, 2>& cameras,
+                                 const TrackingLayout& layout, MarkerKind kind,
+                                 const std::vector<MarkerImages>& images,
+                                 const std::vector<MarkerPoint>& points,
+                                 const calib::Rigid3& world_from_parent, const calib::Rigid3& start,
+                                 const std::array<double, 2>& view_sigma_px) {
+  struct Obs {
+    Eigen::Vector3d rest;
+    int view;
+    Eigen::Vector2d px;
+  };
+  std::vector<Obs> obs;
+  int markers = 0;
+  for (int i : layout.IndicesOf(kind)) {
+    const size_t k = static_cast<size_t>(i);
+    if (!points[k].valid) continue;
+    ++markers;
+    for (int v = 0; v < 2; ++v)
+      obs.push_back({layout.markers[k].rest_mm, v, *images[k].image_px[static_cast<size_t>(v)]});
+  }
+  if (markers < 3) return start;
+  auto residuals = [&](const calib::Rigid3& pose, Eigen::VectorXd& r) {
+    r.resize(static_cast<Eigen::Index>(2 * obs.size()));
+    for (size_t j = 0; j < obs.size(); ++j) {
+      const auto px = cameras[static_cast<size_t>(obs[j].view)].Project(world_from_parent *
+                                                                        (pose * obs[j].rest));
+      if (!px) return false;
+      r.segment<2>(static_cast<Eigen::Index>(2 * j)) =
+          (*px - obs[j].px) / view_sigma_px[static_cast<size_t>(obs[j].view)];
+    }
+    return true;
+  };
+  auto perturbed = [](const calib::Rigid3& pose, const Eigen::Matrix<double, 6, 1>& d) {
+    calib::Rigid3 p;
+    const double angle = d.head<3>().norm();
+    const Eigen::Matrix3d turn =
+        angle > 0 ? Eigen::AngleAxisd(angle, d.head<3>() / angle).toRotationMatrix()
+                  : Eigen::Matrix3d::Identity();
+    p.rotation = turn * pose.rotation;
+    p.translation = turn * pose.translation + d.tail<3>();
+    return p;
+  };
+  calib::Rigid3 pose = start;
+  Eigen::VectorXd r, rp, rm;
+  if (!residuals(pose, r)) return start;
+  double cost = r.squaredNorm();
+  for (int iteration = 0; iteration < 5; ++iteration) {
+    Eigen::MatrixXd jac(r.size(), 6);
+    for (int c = 0; c < 6; ++c) {
+      Eigen::Matrix<double, 6, 1> d = Eigen::Matrix<double, 6, 1>::Zero();
+      const double h = c < 3 ? 1e-6 : 1e-4;  // rad, mm
+      d(c) = h;
+      if (!residuals(perturbed(pose, d), rp) || !residuals(perturbed(pose, -d), rm)) return start;
+      jac.col(c) = (rp - rm) / (2 * h);
+    }
+    const Eigen::Matrix<double, 6, 1> step =
+        -(jac.transpose() * jac).ldlt().solve(jac.transpose() * r);
+    const calib::Rigid3 next = perturbed(pose, step);
+    Eigen::VectorXd rn;
+    if (!residuals(next, rn) || !(rn.squaredNorm() <= cost)) break;
+    pose = next;
+    r = rn;
+    const bool small = step.head<3>().norm() < 1e-9 && step.tail<3>().norm() < 1e-7;
+    cost = rn.squaredNorm();
+    if (small) break;
+  }
+  return pose;
+}
+
 }  // namespace
 
 FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& cameras,
@@ -165,7 +248,7 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
     const auto& im = images[i].image_px;
     if (!im[0] || !im[1]) continue;
     const calib::Triangulation t =
-        calib::TriangulatePoint(cameras, *im[0], *im[1], options.pixel_sigma_px);
+        calib::TriangulatePoint(cameras, *im[0], *im[1], options.view_sigma_px);
     if (!t.valid || t.rms_residual_px > options.max_residual_px) continue;
     MarkerPoint& p = g.markers[i];
     p.valid = true;
@@ -183,8 +266,12 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
   const RigidFit head = FitRigid(head_pts, world_pts);
   if (head.valid) {
     g.head_valid = true;
-    g.world_from_head = head.to_from_from;
-    g.head_fit_rms_mm = head.rms_residual_mm;
+    g.world_from_head =
+        options.refine_on_images
+            ? RefinePoseOnImages(cameras, layout, MarkerKind::kReference, images, g.markers,
+                                 calib::Rigid3{}, head.to_from_from, options.view_sigma_px)
+            : head.to_from_from;
+    g.head_fit_rms_mm = RmsDistance(g.world_from_head, head_pts, world_pts);
     g.head_references = static_cast<int>(head_pts.size());
   } else if (expected_world_from_head) {
     // Two references triangulated, the third seen in one view: the head pose from their rays,
@@ -192,10 +279,10 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
     std::vector<std::optional<Eigen::Vector3d>> world(g.markers.size());
     for (size_t i = 0; i < g.markers.size(); ++i)
       if (g.markers[i].valid) world[i] = g.markers[i].world_mm;
-    const auto two = PoseFromTwoPointsAndRays(
-        cameras, layout, MarkerKind::kReference, images, world, calib::Rigid3{},
-        expected_world_from_head->rotation, options.max_head_turn_deg * M_PI / 180,
-        options.max_residual_px);
+    const auto two =
+        PoseFromTwoPointsAndRays(cameras, layout, MarkerKind::kReference, images, world,
+                                 calib::Rigid3{}, expected_world_from_head->rotation,
+                                 options.max_head_turn_deg * M_PI / 180, options.max_residual_px);
     if (!two) return g;
     g.head_valid = true;
     g.world_from_head = two->first;
@@ -217,8 +304,12 @@ FrameGeometry ComputeFrameGeometry(const std::array<calib::ViewCamera, 2>& camer
   }
   const RigidFit jaw = FitRigid(splint_pts, splint_head);
   if (jaw.valid) {
-    g.head_from_splint = jaw.to_from_from;
-    g.jaw_fit_rms_mm = jaw.rms_residual_mm;
+    g.head_from_splint =
+        options.refine_on_images
+            ? RefinePoseOnImages(cameras, layout, MarkerKind::kSplint, images, g.markers,
+                                 g.world_from_head, jaw.to_from_from, options.view_sigma_px)
+            : jaw.to_from_from;
+    g.jaw_fit_rms_mm = RmsDistance(g.head_from_splint, splint_pts, splint_head);
   } else if (const auto two = [&] {
                std::vector<std::optional<Eigen::Vector3d>> head_mm(g.markers.size());
                for (size_t i = 0; i < g.markers.size(); ++i)

@@ -56,7 +56,12 @@ struct FrameGeometry {
 };
 
 struct GeometryOptions {
-  double pixel_sigma_px = 0.05;  // image noise for the triangulation covariance
+  /// Each view's image noise (front, profile; px per coordinate): the weights of the
+  /// triangulation and of the poses' refinement, and the scale of the triangulation's
+  /// covariance. The defaults are the bead centres' RMS errors measured on the synthetic scene
+  /// (noise sigma 2, blur; docs/tracking.md): the profile view's beads, smaller and lit from
+  /// behind, are measured about 1.7 times less precisely than the front view's.
+  std::array<double, 2> view_sigma_px{0.03, 0.053};
   double max_residual_px = 1.0;  // a larger reprojection residual rejects the point
   /// With two splint markers triangulated and the others seen in one view only, the jaw
   /// pose is found from their rays; a pose turned more than this from the splint frame's
@@ -66,6 +71,10 @@ struct GeometryOptions {
   /// found from their rays (given the expected pose, e.g. the previous frame's); a pose turned
   /// more than this from the expected one is taken for a wrong image and dropped.
   double max_head_turn_deg = 10.0;
+  /// The head and jaw poses refined on the images of their triangulated markers (least
+  /// squares on the reprojection error, each view weighted by 1/view_sigma_px^2) rather than
+  /// left at the rigid fit of the triangulated points.
+  bool refine_on_images = true;
 };
 
 /// Triangulates the markers (`images` indexed like `layout.markers`), fits the head frame

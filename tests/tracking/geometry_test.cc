@@ -186,6 +186,73 @@ TEST(FrameGeometry, FromProjectionsWithImageNoiseMatchesTheTruth) {
   }
 }
 
+// Each view with its own image noise, as the detector measures its beads (front 0.03 px RMS;
+// the profile's smaller, back-lit beads 0.053 px): the triangulation weighted by view and the
+// head and jaw poses refined on the references' and splint markers' images put the markers
+// nearer their head-frame truth than the unweighted triangulation and the rigid fits of the 3D
+// points, which weigh every direction alike. 4 frames x 150 noise draws, the same draws for both.
+TEST(FrameGeometry, PosesRefinedOnTheImagesBeatTheRigidFitOfThePoints) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, synth::SceneOptions{});
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const auto cameras = calib::ViewCamerasOf(scene.rig());
+  const auto session = synth::GenerateSession({"a", "u"}, 4, 11);
+  const std::array<double, 2> sigma_px{0.03, 0.053};
+  GeometryOptions plain;
+  plain.view_sigma_px = {1, 1};
+  plain.refine_on_images = false;
+  GeometryOptions refined;
+  refined.view_sigma_px = sigma_px;
+  GeometryErrors e[2];
+  std::mt19937 rng(17);
+  std::normal_distribution<double> unit(0.0, 1.0 / std::sqrt(2.0));
+  for (size_t f = 0; f < session.size(); f += 2) {
+    const synth::FrameTruth truth = scene.Truth(static_cast<int64_t>(f), session[f]);
+    std::map<std::string, const synth::PointTruth*> by_name;
+    for (const auto& p : truth.points) by_name[p.name] = &p;
+    for (int draw = 0; draw < 150; ++draw) {
+      std::vector<MarkerImages> images(layout.markers.size());
+      for (size_t i = 0; i < layout.markers.size(); ++i) {
+        const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
+        for (int v = 0; v < 2; ++v)
+          if (p.visible[v])
+            images[i].image_px[static_cast<size_t>(v)] =
+                p.image_px[v] +
+                sigma_px[static_cast<size_t>(v)] * Eigen::Vector2d(unit(rng), unit(rng));
+      }
+      for (int k = 0; k < 2; ++k) {
+        const FrameGeometry g = ComputeFrameGeometry(cameras, layout, images, k ? refined : plain);
+        ASSERT_TRUE(g.head_valid && g.jaw_valid);
+        ++e[k].n_frames;
+        ++e[k].n_jaw;
+        e[k].sum2_hei += std::pow(g.jaw_hei_mm - truth.measures.jaw_hei, 2);
+        e[k].sum2_adv += std::pow(g.jaw_adv_mm - truth.measures.jaw_adv, 2);
+        for (size_t i = 0; i < layout.markers.size(); ++i) {
+          if (!g.markers[i].valid) continue;
+          const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
+          e[k].sum2_world += (g.markers[i].world_mm - p.world_mm).squaredNorm();
+          ++e[k].n_points;
+          e[k].sum2_head += (g.markers[i].head_mm - p.head_mm).squaredNorm();
+          ++e[k].n_head_points;
+        }
+      }
+    }
+  }
+  for (int k = 0; k < 2; ++k)
+    std::printf(
+        "%s: %d frames, %d marker points: world RMS %.4f mm, head frame RMS %.4f mm; "
+        "JawHei RMS %.4f mm, JawAdv RMS %.4f mm\n",
+        k ? "weighted by view, poses refined on the images"
+          : "unweighted, rigid fits of the 3D points",
+        e[k].n_frames, e[k].n_points, e[k].RmsWorld(), e[k].RmsHead(), e[k].RmsHei(),
+        e[k].RmsAdv());
+  EXPECT_LT(e[1].RmsWorld(), e[0].RmsWorld());
+  EXPECT_LT(e[1].RmsHead(), 0.85 * e[0].RmsHead());
+  EXPECT_LT(e[1].RmsHei(), e[0].RmsHei());
+  EXPECT_LT(e[1].RmsAdv(), e[0].RmsAdv());
+}
+
 // Exact projections: the geometry itself adds nothing.
 TEST(FrameGeometry, FromExactProjectionsIsExact) {
   const GeometryErrors e = RunGeometry(
