@@ -289,5 +289,34 @@ TEST(Triangulate, CovarianceMatchesMonteCarlo) {
   EXPECT_NEAR(std::sqrt(sr / trials) / (sigma * std::sqrt(0.5)), 1.0, 0.15);
 }
 
+// Each view with its own noise (the profile's three times the front's): the triangulation
+// weighted by view has the covariance it predicts, and is nearer the truth than the one that
+// weighs both views alike.
+TEST(Triangulate, WeightsEachViewByItsOwnNoise) {
+  const MirrorRig rig = StationRig();
+  const auto cams = ViewCamerasOf(rig);
+  const Eigen::Vector3d p(-70, 20, 610);
+  const Eigen::Vector2d f = *Project(rig, View::kFront, p), s = *Project(rig, View::kProfile, p);
+  const std::array<double, 2> sigma{0.03, 0.09};
+  const Triangulation exact = TriangulatePoint(cams, f, s, sigma);
+  EXPECT_LT((exact.point_mm - p).norm(), 1e-9);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> g(0, 1);
+  double se_weighted = 0, se_alike = 0;
+  const int trials = 2000;
+  for (int i = 0; i < trials; ++i) {
+    const Eigen::Vector2d fi = f + sigma[0] * Eigen::Vector2d(g(rng), g(rng));
+    const Eigen::Vector2d si = s + sigma[1] * Eigen::Vector2d(g(rng), g(rng));
+    se_weighted += (TriangulatePoint(cams, fi, si, sigma).point_mm - p).squaredNorm();
+    se_alike += (TriangulatePoint(cams, fi, si, 0.05).point_mm - p).squaredNorm();
+  }
+  const double rms_weighted = std::sqrt(se_weighted / trials);
+  EXPECT_NEAR(rms_weighted / exact.uncertainty_mm, 1.0, 0.15);
+  EXPECT_LT(rms_weighted, 0.98 * std::sqrt(se_alike / trials));
+  std::printf(
+      "per-view noise 0.03 / 0.09 px: weighted RMS %.4f mm (predicted %.4f), alike %.4f mm\n",
+      rms_weighted, exact.uncertainty_mm, std::sqrt(se_alike / trials));
+}
+
 }  // namespace
 }  // namespace artiface::calib
