@@ -597,8 +597,11 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       4.0 * std::max(1.0, opt.image_noise_grey > 0 ? opt.image_noise_grey : 2.0);
 
   // 2.-5. The fit from a coarse centre, its sub-pixel start the centroid of `weights` there.
-  auto measure_from = [&](int best_x, int best_y, const std::vector<float>& weights,
-                          bool robust) -> BeadMeasurement {
+  auto measure_from = [&](int best_x, int best_y, const std::vector<float>& weights, bool robust,
+                          const std::vector<char>* other = nullptr) -> BeadMeasurement {
+    auto near_other = [&](int x, int y) {
+      return other != nullptr && (*other)[static_cast<size_t>(y * w + x)] != 0;
+    };
     BeadMeasurement out;
     // 2. Sub-pixel start: the centroid of the weights near the coarse centre.
     Eigen::Vector2d c(best_x, best_y);
@@ -658,6 +661,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
         const double dx = x - c.x(), dy = y - c.y();
         const double d2 = dx * dx + dy * dy;
         if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
+        if (near_other(x, y)) continue;
         ring.push_back({dx, dy, bar_at(x, y),
                         Eigen::Vector3d(alpha_at(x, y), patch.At1(x, y), patch.At2(x, y))});
       }
@@ -745,6 +749,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       double x, y, s_chroma, chroma_level;
     };
     std::vector<EdgePixel> band;
+    int band_set_aside = 0;  // near another object (`other`)
     // A coloured bead's highlight has the light's colour (white), not the bead's (the dichromatic
     // reflection model: body reflection in the object's colour, surface reflection in the
     // illuminant's), so it shows in the chroma channel: a small bright blob inside the disc, on
@@ -759,6 +764,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
         const double dx = x - c.x(), dy = y - c.y();
         const double d2 = dx * dx + dy * dy;
         if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
+        if (near_other(x, y)) {
+          ++band_set_aside;
+          continue;
+        }
         const Eigen::Vector4d a(dx, dy, 1, bar_at(x, y));
         const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
         const double level = chroma_bg.norm();
@@ -831,7 +840,11 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // whatever its shading, so this edge is unbiased. With the highlight term, also on its
     // height and centre (hs, hx, hy): a blurred spot of fixed spread, hs >= 0.
     const double inv_sigma = 1.0 / opt.edge_sigma_px;
-    double r = r0, kb = 1, rms = 0;
+    // One side of the outline set aside (more than a quarter of the band): the radius held at
+    // the expected one.
+    const bool hold_radius = prior.expected_radius_px > 0 &&
+                             4 * band_set_aside > static_cast<int>(band.size()) + band_set_aside;
+    double r = hold_radius ? prior.expected_radius_px : r0, kb = 1, rms = 0;
     double hs = 0;
     Eigen::Vector2d hc = c;
     const double h_inv_var = 1.0 / (opt.highlight_sigma_px * opt.highlight_sigma_px);
@@ -909,6 +922,12 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
           // Marquardt damping on the highlight's centre: undetermined while hs is near 0.
           for (int k = 5; k < 7; ++k) jtj(k, k) += 1e-3 * jtj(4, 4) + 1e-9;
         }
+        if (hold_radius) {  // no step in the radius
+          jtj.row(2).setZero();
+          jtj.col(2).setZero();
+          jtj(2, 2) = 1;
+          jtr(2) = 0;
+        }
         const Vec step = jtj.template selfadjointView<Eigen::Lower>().ldlt().solve(jtr);
         if (!step.allFinite()) {
           ok = false;
@@ -970,7 +989,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // With a known lamp, the shading refines the outline's centre (far more contrast in
     // brightness than in chroma on white beads), started from it. (Not from a coarse start:
     // the shaded fit has local minima, e.g. a disc centred on the highlight.)
-    if (prior.light_in_view && outline_ok) {
+    if (prior.light_in_view && outline_ok && band_set_aside == 0) {
       if (auto b = known_light_fit(c)) return *b;
     }
     if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
@@ -1041,7 +1060,28 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   std::vector<float> dip(fraction.size());
   for (size_t k = 0; k < fraction.size(); ++k)
     dip[k] = static_cast<float>(std::max(0.0, best_surround - fraction[k]));
-  const BeadMeasurement second = measure_from(step_x, step_y, dip, true);
+  // The pixels near another object (off the segment: the lips' paint, whose chroma is nearly
+  // opposite to the skin's, so that a blurred mix of the two passes for the bead's edge):
+  // within kOtherMarginPx of a pixel off the segment.
+  std::vector<char> other(fraction.size(), 0);
+  {
+    constexpr double kOtherMarginPx = 2.0;
+    const int m = static_cast<int>(std::ceil(kOtherMarginPx));
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const size_t k = static_cast<size_t>(y * w + x);
+        const SegmentPosition sp =
+            AgainstChromaSegment(Eigen::Vector2d(patch.q1[k], patch.q2[k]), border_chroma);
+        if (!(sp.across > segment_gate || sp.along < -segment_gate)) continue;
+        for (int dy = -m; dy <= m; ++dy)
+          for (int dx = -m; dx <= m; ++dx) {
+            if (dx * dx + dy * dy > kOtherMarginPx * kOtherMarginPx) continue;
+            const int xx = x + dx, yy = y + dy;
+            if (xx >= 0 && yy >= 0 && xx < w && yy < h) other[static_cast<size_t>(yy * w + xx)] = 1;
+          }
+      }
+  }
+  const BeadMeasurement second = measure_from(step_x, step_y, dip, true, &other);
   if (second.found()) return second;
   return first;
 }

@@ -103,6 +103,10 @@ struct BeadPrior {
   /// The radius the shaded fit holds when light_in_view is given, if it differs from
   /// radius_px (0: radius_px), e.g. from the bead's diameter and its depth.
   double shaded_radius_px = 0;
+  /// The radius the bead's diameter and depth give, if known (0: not known). A bead whose
+  /// outline shows on one side only (the painted lips against the other) is fitted with its
+  /// radius held at it: from one side, the radius and the centre across the edge are one.
+  double expected_radius_px = 0;
   /// Straight bars of another object over the background next to the bead, whose place is
   /// known: the splint's arms leaving a splint marker. The local background takes them in as
   /// a blurred band of a level of its own (fitted on the ring with the plane), so that the

@@ -213,10 +213,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (vt.last_px) prior.light_in_view = light_[static_cast<size_t>(v)];
       // A locked-on track's shaded fit starts from its last frame's.
       if (vt.last_px) prior.shaded_start = vt.shaded;
-      if (prior.light_in_view) {  // the shaded fit holds the radius: from the depth
-        if (!world) world = PredictWorld(i);
-        prior.shaded_radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
-      }
+      if (!world) world = PredictWorld(i);
+      prior.expected_radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
+      // The shaded fit holds the radius: from the depth.
+      if (prior.light_in_view) prior.shaded_radius_px = prior.expected_radius_px;
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
       gates[static_cast<size_t>(v)][i] = bead_options.search_radius_px;
@@ -715,6 +715,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       BeadPrior prior;
       prior.predicted_px = *px;
       prior.radius_px = radius;
+      prior.expected_radius_px = radius;
       prior.colour_bgr = m.colour_bgr;
       prior.region = regions_[v];
       prior.shaded_fit = options_.shaded_fit[v];

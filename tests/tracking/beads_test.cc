@@ -281,7 +281,7 @@ TEST(Beads, FindsAWhiteBeadTouchingThePaintedLips) {
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
   const Eigen::Vector3d behind = Eigen::Vector3d(0.5, -0.3, 0.81).normalized();
-  Rms ours;
+  Rms ours, held;
   for (int t = 0; t < 200; ++t) {
     cv::Mat img(48, 48, CV_8UC3, cv::Scalar(38, 46, 62));
     const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
@@ -303,13 +303,21 @@ TEST(Beads, FindsAWhiteBeadTouchingThePaintedLips) {
     options.image_noise_grey = 2.0;
     const BeadMeasurement m = MeasureBead(img, prior, options);
     if (m.found()) ours.Add(m.centre_px - c);
+    prior.expected_radius_px = radius;  // as the tracker gives it
+    const BeadMeasurement mh = MeasureBead(img, prior, options);
+    if (mh.found()) held.Add(mh.centre_px - c);
   }
-  // 73 of the 200 found (0 from the coarse start alone), 0.159 px RMS: the others' fits are
-  // refused (radius, residual or distance bounds of the second start).
-  std::printf("white bead lit from behind, the lips 2 px from it: %d of 200 found, %.3f px RMS\n",
-              ours.n, ours.Value());
-  EXPECT_GE(ours.n, 50);
+  // 199 of the 200 found (0 from the coarse start alone; 73 before the pixels within 2 px of
+  // the lips' paint were set aside in the second start's fit), 0.165 px RMS; 200 with the
+  // radius held at the expected one (the tracker gives it), 0.173 px RMS.
+  std::printf(
+      "white bead lit from behind, the lips 2 px from it: %d of 200 found, %.3f px RMS; "
+      "%d found, %.3f px RMS with the expected radius given\n",
+      ours.n, ours.Value(), held.n, held.Value());
+  EXPECT_GE(ours.n, 180);
   EXPECT_LT(ours.Value(), 0.25);
+  EXPECT_GE(held.n, 180);
+  EXPECT_LT(held.Value(), 0.25);
   // A bead under an occluder, its prediction a few pixels off: the occluder's rim is not taken
   // for it.
   for (int t = 0; t < 20; ++t) {

@@ -134,9 +134,9 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_
   // No marker takes another's bead (beads whose images overlap in a view, seen edge-on, are
   // not measured there).
   EXPECT_EQ(swaps, 0);
-  // Not yet the criterion (precision >= 0.99): the detector refuses visible beads in
-  // the profile view now and then (false "hidden" flags; precision 0.91 here, 0.87 with the
-  // lamps): skin15 touching the painted lips, skin17 half under skin12's occluder
+  // Not yet the criterion (precision >= 0.99): the detector refuses a visible bead in
+  // the profile view now and then (false "hidden" flags; precision 0.963 here, 0.945 with the
+  // lamps): skin17, a fifth to a quarter of its disc under skin12's occluder
   // (docs/tracking.md). This bound guards what holds today.
   EXPECT_GE(precision, min_precision);
   // Tracking resumes after the blank frames (skin20 is lost by then).
@@ -144,11 +144,11 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/false, 0.9);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/false, 0.95);
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrameWithTheLamps) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/true, 0.85);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/true, 0.94);
 }
 
 TEST(Tracker, RejectsAFrameOfTheWrongSize) {
