@@ -248,11 +248,19 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         // 1; the shares are summed in the sub-samples' order.
         const A4 dx = ((x - 0.5) + kSubOffsets) - cx;
         const A4 dx2 = dx.square(), nx = dx * inv_r;
+        // A pixel whose sub-samples are all inside the ramp's inner edge has shares of 1 (as
+        // the ramp gives them there: the inner edge's margin), without the ramp's square roots.
+        const double hx = std::abs(x - cx) + 0.5 - 0.5 / kSs,
+                     hy = std::abs(y - cy) + 0.5 - 0.5 / kSs;
+        const bool inside = hx * hx + hy * hy <= r_in2;
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           const A4 dist2 = dx2 + dy * dy;
-          const A4 ramp = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
-          const A4 w = (dist2 >= r_out2).select(A4::Zero(), (dist2 <= r_in2).select(1.0, ramp));
+          A4 w = A4::Ones();
+          if (!inside) {
+            const A4 ramp = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
+            w = (dist2 >= r_out2).select(A4::Zero(), (dist2 <= r_in2).select(1.0, ramp));
+          }
           const A4 nz = -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
           const double ny = dy * inv_r;
           for (int s = 0; s < num; ++s) {
@@ -487,9 +495,16 @@ double ImageStripe::Coverage(const Eigen::Vector2d& p, double sigma_px) const {
   const double t = (p - from_px).dot(u);
   const double d = std::abs(u.x() * (p.y() - from_px.y()) - u.y() * (p.x() - from_px.x()));
   const double inv = 1.0 / std::max(1e-6, sigma_px);
+  // (More than 9 sigma from an edge, NormalCdf is 1 or below 1.2e-19: past the band's side or
+  // an end the share is taken as 0, and well inside its length `along` is exactly 1 in double
+  // precision, without the erfc calls, most of the cost where a window's every pixel is asked.)
+  constexpr double kFar = 9;
+  if ((half_width_px - d) * inv < -kFar || t * inv < -kFar || (t - len) * inv > kFar) return 0;
   const double across =
       NormalCdf((half_width_px - d) * inv) - NormalCdf((-half_width_px - d) * inv);
-  const double along = NormalCdf(t * inv) - NormalCdf((t - len) * inv);
+  const double along = t * inv >= kFar && (len - t) * inv >= kFar
+                           ? 1.0
+                           : NormalCdf(t * inv) - NormalCdf((t - len) * inv);
   return across * along;
 }
 
