@@ -373,6 +373,13 @@ void LosslessDecoder::Decode(const uint8_t* data, size_t size, cv::Mat& out) {
                          std::to_string(got) + ")");
     }
     cv::Mat band = out.rowRange(sl.row0, sl.row0 + sl.rows);
+    if (conversion >= 0 && f->linesize[0] > 0) {
+      // Converted straight from the decoder's buffer (a top-down image): no copy of it first.
+      const cv::Mat decoded(sl.rows, width_, type, f->data[0], static_cast<size_t>(f->linesize[0]));
+      cv::cvtColor(decoded, band, conversion);
+      av_frame_unref(f);
+      return;
+    }
     cv::Mat& dst = conversion < 0 ? band : sl.scratch;
     if (conversion >= 0) dst.create(sl.rows, width_, type);
     // Rows one by one: a decoder may hand out a bottom-up image (negative line size).

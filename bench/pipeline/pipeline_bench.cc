@@ -12,7 +12,10 @@
 // waiting for a frame in (d)); `x_sequential` = overlapped / sequential, `x_ideal` =
 // overlapped / max(decode, track) (1.0 = the decoding entirely hidden); `cores_sequential`
 // and `cores_overlapped` = the process's CPU time / wall time in (c) and (d): how much of the
-// two cores the run got (the overlap can only gain if the machine has a core to spare).
+// two cores the run got (the overlap can only gain if the machine has a core to spare);
+// `decode_cpu_ms`, `track_cpu_ms` and `overlapped_cpu_ms` = the process's CPU time a frame in
+// (a), (b) and (d), all threads (the decoder decodes a frame's slices in parallel), and
+// `cores_decode` its cores in (a).
 #include <algorithm>
 #include <chrono>
 #include <ctime>
@@ -138,31 +141,35 @@ void BM_TakeDecodeAndTrack(benchmark::State& state) {
   };
   const JobContext job;
   double decode = 0, track = 0, sequential = 0, overlapped = 0, waiting = 0;
-  double cpu_sequential = 0, cpu_overlapped = 0;
+  double cpu_decode = 0, cpu_track = 0, cpu_sequential = 0, cpu_overlapped = 0;
   int64_t frames = 0;
   for (auto _ : state) {
     // (a) Decoding alone, each frame once in order (as the tracking reads them).
     std::vector<capture::Frame> decoded;
-    decode += SecondsOf([&] {
-      capture::RecordingReader r(in.video);
-      r.Open();
-      r.set_cache_frames(0);
-      capture::Frame f;
-      while (r.Read(f)) decoded.push_back(std::move(f));
-    });
+    decode += SecondsOf(
+        [&] {
+          capture::RecordingReader r(in.video);
+          r.Open();
+          r.set_cache_frames(0);
+          capture::Frame f;
+          while (r.Read(f)) decoded.push_back(std::move(f));
+        },
+        &cpu_decode);
     const auto n = static_cast<int64_t>(decoded.size());
     frames = n;
     // (b) Tracking alone, on the frames decoded in (a).
-    track += SecondsOf([&] {
-      size_t next = 0;
-      TrackTakeFrames(
-          in, n,
-          [&](capture::Frame& f) {
-            f = std::move(decoded[next++]);
-            return true;
-          },
-          8, discard, job);
-    });
+    track += SecondsOf(
+        [&] {
+          size_t next = 0;
+          TrackTakeFrames(
+              in, n,
+              [&](capture::Frame& f) {
+                f = std::move(decoded[next++]);
+                return true;
+              },
+              8, discard, job);
+        },
+        &cpu_track);
     // (c) Decoding and tracking in turn on this thread.
     sequential += SecondsOf(
         [&] {
@@ -187,6 +194,13 @@ void BM_TakeDecodeAndTrack(benchmark::State& state) {
   state.counters["x_sequential"] = overlapped / sequential;
   state.counters["x_ideal"] = overlapped / std::max(decode, track);
   state.counters["cores_sequential"] = cpu_sequential / sequential;
+  // The process's CPU time a frame (all its threads): what the cores must give, whatever
+  // else runs on them. On two free cores the overlapped take needs at least
+  // max(decode_ms, (decode_cpu_ms + track_cpu_ms) / 2) a frame.
+  state.counters["decode_cpu_ms"] = cpu_decode * per_frame_ms;
+  state.counters["track_cpu_ms"] = cpu_track * per_frame_ms;
+  state.counters["overlapped_cpu_ms"] = cpu_overlapped * per_frame_ms;
+  state.counters["cores_decode"] = cpu_decode / decode;
   state.counters["cores_overlapped"] = cpu_overlapped / overlapped;
 }
 BENCHMARK(BM_TakeDecodeAndTrack)->Unit(benchmark::kMillisecond)->Iterations(3);
