@@ -227,9 +227,8 @@ calib::Rigid3 RefinePoseOnImages(const std::array<calib::ViewCamera, 2>& cameras
     if (!residuals(next, rn) || !(rn.squaredNorm() <= cost)) break;
     pose = next;
     r = rn;
-    const bool small = step.head<3>().norm() < 1e-9 && step.tail<3>().norm() < 1e-7;
     cost = rn.squaredNorm();
-    if (small) break;
+    if (step.head<3>().norm() < 1e-9 && step.tail<3>().norm() < 1e-7) break;  // rad, mm
   }
   return pose;
 }
