@@ -212,17 +212,18 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
   const std::string cal = *s.CurrentCalibration(), rig = *s.StationFile("rig"),
                     beads = *s.StationFile("bead_layout");
   int total_frames = 0;
+  auto input_of = [&](const session::Take& t) {
+    return TakeTrackingInput{t.video_path, cal, rig, beads, s.TakeLabels(t.id), TakeName(s, t), {}};
+  };
   for (const session::Take& t : todo) {
-    inputs.push_back({t.video_path, cal, rig, beads, s.TakeLabels(t.id), TakeName(s, t), {}});
+    inputs.push_back(input_of(t));
     total_frames += t.frame_count;
   }
   // The lamps, once for the session, from its first take (whether or not it is tracked
   // already: a resumed run uses the same lamps); every take's tracker uses them.
   std::string lamps_from;
   if (!opt.track_take) {
-    const session::Take first = s.Takes().front();
-    const TakeTrackingInput in{first.video_path,   cal, rig, beads, s.TakeLabels(first.id),
-                               TakeName(s, first), {}};
+    const TakeTrackingInput in = input_of(s.Takes().front());
     const auto lamps = EstimateSessionLamps(in);
     for (TakeTrackingInput& i : inputs) i.lamps = lamps;
     lamps_from = lamps[0] ? "; the lamps from " + in.name : "; no lamp found in " + in.name;

@@ -1035,12 +1035,13 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   const double border_level = border_chroma.norm();
   if (border_level < opt.min_contrast_grey) return first;
   std::vector<float> fraction(static_cast<size_t>(w * h));
+  std::vector<char> off_segment(fraction.size(), 0);  // another object's chroma (below)
   for (size_t k = 0; k < fraction.size(); ++k) {
     const SegmentPosition sp =
         AgainstChromaSegment(Eigen::Vector2d(patch.q1[k], patch.q2[k]), border_chroma);
-    fraction[k] = static_cast<float>(sp.across > segment_gate || sp.along < -segment_gate
-                                         ? 1.0
-                                         : std::clamp(sp.along / border_level, 0.0, 1.0));
+    off_segment[k] = sp.across > segment_gate || sp.along < -segment_gate;
+    fraction[k] =
+        static_cast<float>(off_segment[k] ? 1.0 : std::clamp(sp.along / border_level, 0.0, 1.0));
   }
   const double s_in = r0 + 1, s_out = r0 + 2.5;
   const int so = static_cast<int>(std::ceil(s_out));
@@ -1084,10 +1085,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     const int m = static_cast<int>(std::ceil(kOtherMarginPx));
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
-        const size_t k = static_cast<size_t>(y * w + x);
-        const SegmentPosition sp =
-            AgainstChromaSegment(Eigen::Vector2d(patch.q1[k], patch.q2[k]), border_chroma);
-        if (!(sp.across > segment_gate || sp.along < -segment_gate)) continue;
+        if (!off_segment[static_cast<size_t>(y * w + x)]) continue;
         for (int dy = -m; dy <= m; ++dy)
           for (int dx = -m; dx <= m; ++dx) {
             if (dx * dx + dy * dy > kOtherMarginPx * kOtherMarginPx) continue;
