@@ -136,15 +136,16 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_
   EXPECT_EQ(swaps, 0);
   // Not yet the criterion (precision >= 0.99): the detector refuses a visible bead in
   // the profile view now and then (false "hidden" flags; precision 0.963 here, 0.945 with the
-  // lamps): skin17, a fifth to a quarter of its disc under skin12's occluder
-  // (docs/tracking.md). This bound guards what holds today.
+  // lamps): skin17, a fifth to a quarter of its disc under skin12's occluder, which in the
+  // profile view has the colour of the bead's unlit body (docs/tracking.md). This bound
+  // guards what holds today.
   EXPECT_GE(precision, min_precision);
   // Tracking resumes after the blank frames (skin20 is lost by then).
   EXPECT_GE(found_after_blank, found_before_blank);
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/false, 0.95);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/false, 0.96);
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrameWithTheLamps) {
