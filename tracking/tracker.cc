@@ -130,6 +130,90 @@ std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
   return world_from_head_ * head;
 }
 
+std::array<bool, 2> Tracker::EstimateLamps(const cv::Mat& bgr,
+                                           const std::vector<MarkerImages>& images,
+                                           const std::vector<char>& jumped,
+                                           const TrackedFrame& out) {
+  // From this frame's triangulated beads (their centres as measured, their radii from their
+  // depth), at most 16 of them spread over the layout.
+  std::array<bool, 2> fresh{false, false};
+  const size_t n = layout_.markers.size();
+  for (size_t v = 0; v < 2; ++v) {
+    if (light_[v]) continue;
+    // One lamp lights both views: the profile view's direction follows from the front's
+    // through the two cameras' rotations (the profile's is the mirror's reflected one). Its
+    // own estimate is not trusted: lit from behind, its beads show a rim whose fit has
+    // minima about 17 and 170 deg off (17 deg in 14 of the 34 corpus takes in a scratch run;
+    // docs/tracking.md).
+    if (v == 1 && options_.one_lamp) {
+      if (!light_[0]) continue;
+      const Eigen::Matrix3d front = cameras_[0].cam_from_world.leftCols<3>();
+      const Eigen::Matrix3d profile = cameras_[1].cam_from_world.leftCols<3>();
+      light_[1] = (profile * front.inverse() * *light_[0]).normalized();
+      fresh[1] = true;
+      continue;
+    }
+    std::vector<BeadPrior> beads;
+    for (size_t i = 0; i < n; ++i) {
+      const MarkerPoint& p = out.geometry.markers[i];
+      if (!p.valid || !images[i].image_px[v] || jumped[i]) continue;
+      // White beads only: the splint's coloured markers are small, touch the splint's bars in
+      // the profile view, and their shading is modelled in chroma with a highlight term (with
+      // them among the 16, the profile's own estimate flipped by 170 deg in a scratch run).
+      if (layout_.markers[i].kind == MarkerKind::kSplint) continue;
+      BeadPrior prior;
+      prior.radius_px = ExpectedRadiusPx(v, p.world_mm);
+      if (prior.radius_px <= 0) continue;
+      prior.predicted_px = *images[i].image_px[v];
+      prior.colour_bgr = layout_.markers[i].colour_bgr;
+      prior.region = regions_[v];
+      beads.push_back(prior);
+    }
+    if (static_cast<int>(beads.size()) < options_.light_min_beads) continue;
+    constexpr size_t kMaxBeads = 16;
+    if (beads.size() > kMaxBeads) {
+      std::vector<BeadPrior> spread;
+      for (size_t s = 0; s < kMaxBeads; ++s) spread.push_back(beads[s * beads.size() / kMaxBeads]);
+      beads = std::move(spread);
+    }
+    light_[v] = EstimateViewLight(bgr, beads, options_.bead, options_.light_min_beads / 2);
+    fresh[v] = light_[v].has_value();
+  }
+  return fresh;
+}
+
+void Tracker::RefineUnlocked(const cv::Mat& bgr,
+                             const std::array<std::vector<BeadPrior>, 2>& priors,
+                             const std::array<std::vector<BeadDetectorOptions>, 2>& bead_opts,
+                             const std::array<bool, 2>& views, TrackedFrame& out) const {
+  if (options_.refine_step_px <= 0) return;
+  for (size_t v = 0; v < 2; ++v) {
+    if (!views[v] || !light_[v]) continue;
+    for (size_t i = 0; i < out.beads.size(); ++i) {
+      BeadMeasurement& b = out.beads[i][v];
+      // Step 1's prior (a re-acquired marker without one is left as found).
+      if (!b.found() || b.used_brightness || out.flags[i].ambiguous[v] ||
+          !out.flags[i].predicted[v] || tracks_[i].views[v].last_px ||
+          priors[v][i].expected_radius_px <= 0)
+        continue;
+      BeadPrior prior = priors[v][i];
+      prior.predicted_px = b.centre_px;
+      prior.light_in_view = light_[v];
+      prior.shaded_radius_px = prior.expected_radius_px;
+      BeadDetectorOptions bo = bead_opts[v][i];
+      bo.search_radius_px = options_.min_search_radius_px;
+      const BeadMeasurement r = MeasureBead(bgr, prior, bo);
+      // The outline identified the bead; the shaded fit only refines it.
+      // (Its ring's noise is the outline fit's: the view's noise is estimated from it.)
+      if (r.found() && (r.centre_px - b.centre_px).norm() <= options_.refine_step_px) {
+        const double noise = b.ring_noise_grey;
+        b = r;
+        b.ring_noise_grey = noise;
+      }
+    }
+  }
+}
+
 TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   const calib::Intrinsics& k = cameras_[0].intrinsics;
   if (bgr.type() != CV_8UC3 || bgr.cols != k.width_px || bgr.rows != k.height_px) {
@@ -285,19 +369,27 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   // references (and the jaw pose to its splint markers), not at its stale last sighting.
   Reacquire(bgr, predicted, gates, out);
 
+  // 2c. A bead found by its outline alone (its track not locked on: the labelled frame, or
+  // after a gap) is refined by its shading as a locked-on one is, once its view's lamp is
+  // known (RefineUnlocked).
+  RefineUnlocked(bgr, priors, bead_opts, {light_[0].has_value(), light_[1].has_value()}, out);
+
   // 3. Triangulation (the epipolar check), head frame, jaw.
   std::vector<MarkerImages> images(n);
-  for (size_t i = 0; i < n; ++i)
-    for (size_t v = 0; v < 2; ++v)
-      if (out.beads[i][v].found() && !out.flags[i].ambiguous[v])
-        images[i].image_px[v] = out.beads[i][v].centre_px;
-  out.geometry =
-      ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
-  // Identity check in 3D: a marker whose head-frame position jumped farther than any
-  // articulator moves since it was last placed has taken another bead; it is dropped and
-  // flagged inconsistent (the geometry is then computed without it).
   std::vector<char> jumped(n, 0);
-  if (out.geometry.head_valid) {
+  auto geometry = [&]() {
+    for (size_t i = 0; i < n; ++i)
+      for (size_t v = 0; v < 2; ++v)
+        images[i].image_px[v] = out.beads[i][v].found() && !out.flags[i].ambiguous[v]
+                                    ? std::optional<Eigen::Vector2d>(out.beads[i][v].centre_px)
+                                    : std::nullopt;
+    out.geometry =
+        ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
+    // Identity check in 3D: a marker whose head-frame position jumped farther than any
+    // articulator moves since it was last placed has taken another bead; it is dropped and
+    // flagged inconsistent (the geometry is then computed without it).
+    std::fill(jumped.begin(), jumped.end(), 0);
+    if (!out.geometry.head_valid) return;
     bool any = false;
     for (size_t i = 0; i < n; ++i) {
       const MarkerPoint& p = out.geometry.markers[i];
@@ -313,6 +405,17 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     if (any)
       out.geometry =
           ComputeFrameGeometry(cameras_, layout_, images, options_.geometry, &world_from_head_);
+  };
+  geometry();
+
+  // 3b. The lamps: once per view, from the first frame with enough triangulated beads; that
+  // frame's beads are then refined by them too (2c), and its geometry computed again.
+  if (options_.estimate_light) {
+    const std::array<bool, 2> fresh = EstimateLamps(bgr, images, jumped, out);
+    if (fresh[0] || fresh[1]) {
+      RefineUnlocked(bgr, priors, bead_opts, fresh, out);
+      geometry();
+    }
   }
 
   // 4. Flags, quality and the track update.
@@ -376,11 +479,13 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   if (out.geometry.jaw_valid) head_from_splint_ = out.geometry.head_from_splint;
 
   // The view's noise for the next frame's residual bounds: the median of the ring noise
-  // around the beads measured in this frame (most of them on skin, not on the outline).
+  // around the beads measured in this frame by their chroma (most of them on skin, not on
+  // the outline; a shaded fit's measure has none).
   for (size_t v = 0; v < 2; ++v) {
     std::vector<double> noise;
     for (size_t i = 0; i < n; ++i)
-      if (images[i].image_px[v] && !out.flags[i].inconsistent && !out.beads[i][v].used_brightness)
+      if (images[i].image_px[v] && !out.flags[i].inconsistent &&
+          out.beads[i][v].ring_noise_grey > 0)
         noise.push_back(out.beads[i][v].ring_noise_grey);
     if (noise.size() >= 5) {
       std::nth_element(noise.begin(), noise.begin() + static_cast<long>(noise.size() / 2),
@@ -389,50 +494,6 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     }
   }
 
-  // 5. The lamps: once per view, from this frame's triangulated beads (their centres as
-  // measured, their radii from their depth), at most 16 of them spread over the layout.
-  if (options_.estimate_light) {
-    for (size_t v = 0; v < 2; ++v) {
-      if (light_[v]) continue;
-      // One lamp lights both views: the profile view's direction follows from the front's
-      // through the two cameras' rotations (the profile's is the mirror's reflected one). Its
-      // own estimate is not trusted: lit from behind, its beads show a rim whose fit has
-      // minima about 17 and 170 deg off (17 deg in 14 of the 34 corpus takes in a scratch run;
-      // docs/tracking.md).
-      if (v == 1 && options_.one_lamp) {
-        if (!light_[0]) continue;
-        const Eigen::Matrix3d front = cameras_[0].cam_from_world.leftCols<3>();
-        const Eigen::Matrix3d profile = cameras_[1].cam_from_world.leftCols<3>();
-        light_[1] = (profile * front.inverse() * *light_[0]).normalized();
-        continue;
-      }
-      std::vector<BeadPrior> beads;
-      for (size_t i = 0; i < n; ++i) {
-        const MarkerPoint& p = out.geometry.markers[i];
-        if (!p.valid || !images[i].image_px[v] || out.flags[i].inconsistent) continue;
-        // White beads only: the splint's coloured markers are small, touch the splint's bars in
-        // the profile view, and their shading is modelled in chroma with a highlight term (with
-        // them among the 16, the profile's own estimate flipped by 170 deg in a scratch run).
-        if (layout_.markers[i].kind == MarkerKind::kSplint) continue;
-        BeadPrior prior;
-        prior.radius_px = ExpectedRadiusPx(v, p.world_mm);
-        if (prior.radius_px <= 0) continue;
-        prior.predicted_px = *images[i].image_px[v];
-        prior.colour_bgr = layout_.markers[i].colour_bgr;
-        prior.region = regions_[v];
-        beads.push_back(prior);
-      }
-      if (static_cast<int>(beads.size()) < options_.light_min_beads) continue;
-      constexpr size_t kMaxBeads = 16;
-      if (beads.size() > kMaxBeads) {
-        std::vector<BeadPrior> spread;
-        for (size_t s = 0; s < kMaxBeads; ++s)
-          spread.push_back(beads[s * beads.size() / kMaxBeads]);
-        beads = std::move(spread);
-      }
-      light_[v] = EstimateViewLight(bgr, beads, options_.bead, options_.light_min_beads / 2);
-    }
-  }
   return out;
 }
 

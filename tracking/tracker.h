@@ -57,6 +57,11 @@ struct TrackerOptions {
   /// then refined by the shaded-sphere fit with that light (BeadPrior::light_in_view), in
   /// either view, with the radius from the bead's diameter and its predicted depth.
   std::array<std::optional<Eigen::Vector3d>, 2> light_in_view;
+  /// A bead found by its outline while its track is not locked on (the labelled frame, or
+  /// after a gap) is refined by the shaded fit from the centre found, if the view's lamp is
+  /// known; the refined centre stands if it lies within this distance (px) of that centre
+  /// (0: no such refinement).
+  double refine_step_px = 0.5;
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
@@ -163,6 +168,15 @@ class Tracker {
       const cv::Mat& bgr, size_t v, const std::vector<Eigen::Vector2d>& pattern) const;
   void Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
                  std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const;
+  /// Each view's lamp not yet known, estimated from this frame's triangulated white beads;
+  /// per view, whether it was found now.
+  std::array<bool, 2> EstimateLamps(const cv::Mat& bgr, const std::vector<MarkerImages>& images,
+                                    const std::vector<char>& jumped, const TrackedFrame& out);
+  /// In the views flagged, each bead found by its outline while its track is not locked on,
+  /// refined by the shaded fit from the centre found (TrackerOptions::refine_step_px).
+  void RefineUnlocked(const cv::Mat& bgr, const std::array<std::vector<BeadPrior>, 2>& priors,
+                      const std::array<std::vector<BeadDetectorOptions>, 2>& bead_opts,
+                      const std::array<bool, 2>& views, TrackedFrame& out) const;
 
   std::array<calib::ViewCamera, 2> cameras_;
   std::array<cv::Rect, 2> regions_;
