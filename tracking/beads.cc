@@ -103,6 +103,22 @@ ChromaPatch ProjectPatch(const cv::Mat& bgr, const cv::Rect& window, const Chrom
   return p;
 }
 
+// The local background's brightness under and around a bead, in the search window's
+// coordinates: a quadratic surface about `origin` (curvature zero: a plane), plus the level of
+// the splint's bars where they cover it.
+struct BrightnessBackground {
+  Eigen::Vector2d origin = Eigen::Vector2d::Zero();
+  double level = 0;
+  Eigen::Vector2d gradient = Eigen::Vector2d::Zero();
+  Eigen::Vector3d curvature = Eigen::Vector3d::Zero();  // the xx, xy and yy terms
+  double bar_level = 0;
+  double At(const Eigen::Vector2d& p) const {
+    const Eigen::Vector2d d = p - origin;
+    return level + gradient.dot(d) + curvature.x() * d.x() * d.x() + curvature.y() * d.x() * d.y() +
+           curvature.z() * d.y() * d.y();
+  }
+};
+
 // The brightness of a Lambertian sphere with ambient light seen over a local background
 // plane, rendered per pixel by supersampling the silhouette and blurred by the optics: the
 // fallback where the background has too little chroma (dark skin, the dark backdrop at the
@@ -125,14 +141,14 @@ struct SphereFit {
 };
 
 SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eigen::Vector3d& wdir,
-                          const Eigen::Vector3d& bg_plane, const Eigen::Vector2d& start, double r0,
-                          double blur_sigma_px, double specular_exponent, int iterations,
+                          const BrightnessBackground& background, const Eigen::Vector2d& start,
+                          double r0, double blur_sigma_px, double specular_exponent, int iterations,
                           const std::optional<Eigen::Vector3d>& known_light = std::nullopt,
                           const std::optional<ShadedSphereParams>& warm = std::nullopt,
                           double warm_rms_ratio = 1.25,
                           const std::optional<Eigen::Vector2d>& warm_centre = std::nullopt,
                           double second_start_rms = 0.02,
-                          const std::vector<float>* bar_cover = nullptr, double bar_level = 0) {
+                          const std::vector<float>* bar_cover = nullptr) {
   SphereFit fit;
   const int half = static_cast<int>(std::ceil(r0 + 3));
   const int bx0 = static_cast<int>(std::lround(start.x())) - half;
@@ -147,11 +163,10 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     for (int x = 0; x < side; ++x) {
       data[at(y, x)] =
           wdir.x() * row[3 * x] + wdir.y() * row[3 * x + 1] + wdir.z() * row[3 * x + 2];
-      bg[at(y, x)] = bg_plane.x() * (bx0 + x - start.x()) + bg_plane.y() * (by0 + y - start.y()) +
-                     bg_plane.z();
+      bg[at(y, x)] = background.At(Eigen::Vector2d(bx0 + x, by0 + y));
       if (bar_cover)
-        bg[at(y, x)] +=
-            bar_level * (*bar_cover)[static_cast<size_t>((by0 + y) * window.width + bx0 + x)];
+        bg[at(y, x)] += background.bar_level *
+                        (*bar_cover)[static_cast<size_t>((by0 + y) * window.width + bx0 + x)];
     }
   }
   // The blur kernel (separable, radius 2).
@@ -346,7 +361,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         core += data[at(y, x)];
         ++n_core;
       }
-  core = n_core > 0 ? core / n_core : bg_plane.z() + 60;
+  core = n_core > 0 ? core / n_core : background.At(start) + 60;
   // Two starts for the light's direction (the fit has local minima in it); the best wins.
   // (Only views lit from the camera's side come here: the light starts toward the camera.)
   const Eigen::Vector3d starts[] = {{0, 0, -0.65}, {-0.35, -0.35, -0.5}};
@@ -428,7 +443,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
       best_p = p;
     }
   };
-  const double contrast = std::max(1.0, std::abs(core - bg_plane.z()));
+  const double contrast = std::max(1.0, std::abs(core - background.At(start)));
   auto rms_of = [&](double cost) { return std::sqrt(cost / n) / contrast; };
   // From the previous frame's fit of this bead: once, and it stands if it fits about as well.
   bool warm_ok = false;
@@ -745,6 +760,44 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
     }
     out.ring_noise_grey = chroma_scale;
+    // The shaded fit's brightness background: the ring's plane, or (curved_background) a
+    // quadratic surface on the same ring pixels (at least 20 of them). Not beside the splint's
+    // arms, whose level the plane's bar term carries: there the quadratic made the splint
+    // markers' centres better but the incisor, carried by their pose, worse (0.067 against
+    // 0.058 mm RMS over the 34 corpus takes' jaw frames, scratch run).
+    BrightnessBackground background;
+    background.origin = c;
+    background.gradient = plane.col(0).head<2>();
+    background.level = plane(2, 0);
+    background.bar_level = plane(3, 0);
+    if (opt.curved_background && !bars) {
+      using Vec7 = Eigen::Matrix<double, 7, 1>;
+      Eigen::Matrix<double, 7, 7> ata = Eigen::Matrix<double, 7, 7>::Zero();
+      Vec7 atb = Vec7::Zero();
+      int k = 0;
+      for (size_t i = 0; i < ring.size(); ++i) {
+        if (!use[i]) continue;
+        const RingPixel& rp = ring[i];
+        Vec7 a;
+        a << rp.dx, rp.dy, 1, rp.bar, rp.dx * rp.dx, rp.dx * rp.dy, rp.dy * rp.dy;
+        ata += a * a.transpose();
+        atb += a * rp.q.x();
+        ++k;
+      }
+      if (k >= 20) {
+        if (!bars || ata(3, 3) <= 1.0) {  // no bar term (as for the plane)
+          ata.row(3).setZero();
+          ata.col(3).setZero();
+          ata(3, 3) = 1;
+          atb(3) = 0;
+        }
+        const Vec7 sol = ata.ldlt().solve(atb);
+        background.gradient = sol.head<2>();
+        background.level = sol(2);
+        background.bar_level = sol(3);
+        background.curvature = sol.tail<3>();
+      }
+    }
 
     auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
       double s = 0;
@@ -823,10 +876,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
       const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
       return sphere_measurement(
-          FitShadedSphere(bgr, window, wdir, plane.col(0).head<3>(), start, rs, opt.blur_sigma_px,
+          FitShadedSphere(bgr, window, wdir, background, start, rs, opt.blur_sigma_px,
                           opt.specular_exponent, opt.sphere_iterations, prior.light_in_view,
                           prior.shaded_start, opt.warm_rms_ratio, std::nullopt,
-                          opt.second_start_rms, bars ? &bar_cover : nullptr, plane(3, 0)),
+                          opt.second_start_rms, bars ? &bar_cover : nullptr),
           start, false);
     };
     if (prior.light_in_view && prior.light_in_view->z() < 0 &&
@@ -839,10 +892,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
       // for a light on the camera's side only; a bead lit from behind (a bright crescent at its
       // rim, as in the mirror's view) biases it toward the light.
-      const SphereFit s = FitShadedSphere(
-          bgr, window, wdir, plane.col(0).head<3>(), c, r0, opt.blur_sigma_px,
-          opt.specular_exponent, opt.sphere_iterations, std::nullopt, prior.shaded_start,
-          opt.warm_rms_ratio, pred, opt.second_start_rms, bars ? &bar_cover : nullptr, plane(3, 0));
+      const SphereFit s = FitShadedSphere(bgr, window, wdir, background, c, r0, opt.blur_sigma_px,
+                                          opt.specular_exponent, opt.sphere_iterations,
+                                          std::nullopt, prior.shaded_start, opt.warm_rms_ratio,
+                                          pred, opt.second_start_rms, bars ? &bar_cover : nullptr);
       if (s.front_lit) {
         if (auto b = sphere_measurement(s, c, true)) return *b;
       }

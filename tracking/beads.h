@@ -46,6 +46,10 @@ struct BeadDetectorOptions {
   /// Without a known lamp the shaded fit tries two starts for the light's direction (it has
   /// local minima in it); the second only if the first's RMS residual exceeds this.
   double second_start_rms = 0.02;
+  /// The shaded fit's background in brightness: a quadratic surface fitted on the ring around
+  /// the bead (true), or the ring's plane. Next to a shading edge (beside the nose, under the
+  /// lips) the skin's brightness curves across the bead, and a plane biases the centre.
+  bool curved_background = true;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the

@@ -210,6 +210,57 @@ TEST(Beads, SilhouetteIsUnbiasedByShadingOnFlatBackground) {
   EXPECT_GT(moments.Value(), 4 * ours.Value());
 }
 
+// Beside a shading edge (the side of the nose, the lips' shadow) the skin's brightness curves
+// across a bead. The shaded fit's background is then a quadratic surface fitted on the ring
+// (BeadDetectorOptions::curved_background); the ring's plane would bias the centre.
+TEST(Beads, TheShadedFitFollowsACurvedBackground) {
+  std::mt19937 rng(33);
+  std::uniform_real_distribution<double> u(-0.5, 0.5);
+  const Eigen::Vector3d light = Eigen::Vector3d(-0.29, -0.45, -0.84).normalized();
+  const cv::Vec3d skin(100, 115, 150);
+  Rms curved, plane;
+  for (int t = 0; t < 120; ++t) {
+    const double radius = 2.2 + 0.8 * (u(rng) + 0.5);
+    const Eigen::Vector2d c(24 + u(rng), 24 + u(rng));
+    // A soft shadow edge 4-7 px from the centre, in any direction: the skin's brightness
+    // falls from 1 to 0.45 across it (a logistic of 2.5 px).
+    const double angle = 2 * M_PI * (u(rng) + 0.5);
+    const Eigen::Vector2d normal(std::cos(angle), std::sin(angle));
+    const double edge = 5.5 + 3 * u(rng);
+    cv::Mat img(48, 48, CV_8UC3);
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) {
+        const double s = normal.dot(Eigen::Vector2d(x, y) - c) - edge;
+        const double f = 0.45 + 0.55 / (1 + std::exp(s / 2.5));
+        img.at<cv::Vec3b>(y, x) =
+            cv::Vec3b(cv::saturate_cast<uchar>(f * skin[0]), cv::saturate_cast<uchar>(f * skin[1]),
+                      cv::saturate_cast<uchar>(f * skin[2]));
+      }
+    synth::DrawBead(img, c, radius, cv::Vec3b(235, 235, 240), light, 4);
+    synth::ApplyBlur(img, 0.6);
+    synth::AddSensorNoiseExact(img, 2.0, static_cast<uint64_t>(300 + t));
+    BeadPrior prior;
+    prior.predicted_px = c + Eigen::Vector2d(u(rng), u(rng));
+    prior.radius_px = radius;
+    prior.expected_radius_px = prior.shaded_radius_px = radius;
+    prior.light_in_view = light;
+    BeadDetectorOptions options;
+    const BeadMeasurement m = MeasureBead(img, prior, options);
+    options.curved_background = false;
+    const BeadMeasurement p = MeasureBead(img, prior, options);
+    ASSERT_TRUE(m.found()) << "trial " << t << ": " << BeadStatusName(m.status);
+    ASSERT_TRUE(p.found()) << "trial " << t << ": " << BeadStatusName(p.status);
+    curved.Add(m.centre_px - c);
+    plane.Add(p.centre_px - c);
+  }
+  std::printf(
+      "a bead beside a shadow edge, with the lamp: %.4f px on a curved background, %.4f px "
+      "on the ring's plane\n",
+      curved.Value(), plane.Value());
+  EXPECT_LE(curved.Value(), 0.05);
+  EXPECT_LT(curved.Value(), 0.75 * plane.Value());
+}
+
 // A splint marker sits on the splint's grey arms. Left out of the background model, an arm
 // beside the bead pulls its fitted centre away from it; modelled as a band of its own level
 // (BeadPrior::bars, where the arm leaves the bead), it does not.
@@ -219,7 +270,7 @@ TEST(Beads, TheSplintsArmBesideAMarkerDoesNotPullItsCentre) {
   const cv::Vec3b yellow(40, 200, 240);
   Rms with_bars, without;
   for (const Eigen::Vector3d& light : {Eigen::Vector3d(-0.3, -0.4, -0.86).normalized(),
-                                      Eigen::Vector3d(0.75, -0.3, 0.6).normalized()}) {
+                                       Eigen::Vector3d(0.75, -0.3, 0.6).normalized()}) {
     for (int t = 0; t < 30; ++t) {
       const double radius = 2.2 + 0.8 * (u(rng) + 0.5);
       cv::Mat img(48, 48, CV_8UC3, cv::Scalar(58, 60, 64));
