@@ -28,6 +28,31 @@ void ArmsOf(const TrackingLayout& layout, size_t i, OtherEnd other_end, BeadPrio
   }
 }
 
+// The point of view `camera`'s ray through `px` at the depth (camera z) of `guess_world`:
+// Newton steps on the lateral camera coordinates through the distorted projection.
+std::optional<Eigen::Vector3d> AtDepthOnRay(const calib::ViewCamera& camera,
+                                            const Eigen::Vector2d& px,
+                                            const Eigen::Vector3d& guess_world) {
+  const Eigen::Matrix3d r = camera.cam_from_world.leftCols<3>();
+  const Eigen::Vector3d t = camera.cam_from_world.col(3);
+  Eigen::Vector3d c = r * guess_world + t;
+  if (!(c.z() > 0)) return std::nullopt;
+  const std::array<double, calib::kNumIntrinsicParams> k = calib::IntrinsicParams(camera);
+  const double h = 1e-4 * c.z();
+  for (int iteration = 0; iteration < 6; ++iteration) {
+    const Eigen::Vector2d f = calib::ProjectWithParams(k.data(), c.x(), c.y(), c.z());
+    const Eigen::Vector2d e = px - f;
+    if (e.norm() < 1e-4) break;
+    Eigen::Matrix2d jacobian;
+    jacobian.col(0) = (calib::ProjectWithParams(k.data(), c.x() + h, c.y(), c.z()) - f) / h;
+    jacobian.col(1) = (calib::ProjectWithParams(k.data(), c.x(), c.y() + h, c.z()) - f) / h;
+    if (!(std::abs(jacobian.determinant()) > 1e-12)) return std::nullopt;
+    c.head<2>() += jacobian.inverse() * e;
+  }
+  // The linear part is orthogonal (a rotation, or a reflection for the mirror's view).
+  return Eigen::Vector3d(r.transpose() * (c - t));
+}
+
 }  // namespace
 
 bool MarkerFlags::MissingIn(int view) const {
@@ -112,6 +137,29 @@ void Tracker::SetInitialImages(const std::vector<MarkerImages>& images) {
 double Tracker::ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const {
   const double z = (cameras_[v].cam_from_world * world.homogeneous()).z();
   return z > 0 ? cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z : 0.0;
+}
+
+std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
+    const FrameGeometry& g, const std::vector<MarkerImages>& images) const {
+  const size_t n = layout_.markers.size();
+  std::vector<std::optional<Eigen::Vector3d>> placed(n);
+  const calib::Rigid3 head_from_world = g.world_from_head.Inverse();
+  for (size_t i = 0; i < n; ++i) {
+    if (layout_.markers[i].kind != MarkerKind::kSkin) continue;
+    if (g.markers[i].valid) {
+      placed[i] = g.markers[i].head_mm;
+      continue;
+    }
+    const bool in0 = images[i].image_px[0].has_value(), in1 = images[i].image_px[1].has_value();
+    if (in0 == in1) continue;  // in neither view, or in both and not triangulated
+    const size_t v = in0 ? 0 : 1;
+    const MarkerTrack& t = tracks_[i];
+    const Eigen::Vector3d guess = t.placed_mm ? *t.placed_mm : layout_.markers[i].rest_mm;
+    const std::optional<Eigen::Vector3d> world =
+        AtDepthOnRay(cameras_[v], *images[i].image_px[v], g.world_from_head * guess);
+    if (world) placed[i] = head_from_world * *world;
+  }
+  return placed;
 }
 
 std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
@@ -360,10 +408,21 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     if (p.valid && out.geometry.head_valid) {
       t.head_mm = p.head_mm;
       t.head_frame = frame;
-      t.anchors.clear();
+    }
+  }
+  // Each skin marker's placement (one-view measures too) and its neighbours' then.
+  if (out.geometry.head_valid) {
+    std::vector<MarkerImages> trusted = images;
+    for (size_t i = 0; i < n; ++i)
+      if (out.flags[i].inconsistent) trusted[i] = MarkerImages{};
+    const std::vector<std::optional<Eigen::Vector3d>> placed = Placements(out.geometry, trusted);
+    for (size_t i = 0; i < n; ++i) {
+      if (!placed[i]) continue;
+      MarkerTrack& t = tracks_[i];
+      t.placed_mm = placed[i];
+      t.placed_anchors.clear();
       for (size_t j : neighbours_[i])
-        if (out.geometry.markers[j].valid)
-          t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
+        if (placed[j]) t.placed_anchors.emplace_back(j, *placed[j]);
     }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);
@@ -658,6 +717,10 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
         splint_at[v][static_cast<size_t>(splint[k])] = (*found)[k];
     }
   }
+  // The skin markers measured so far in this frame, placed in its head frame (one-view ones
+  // at their predicted depth): the anchors that move a lost neighbour.
+  const std::vector<std::optional<Eigen::Vector3d>> placed_now =
+      g.head_valid ? Placements(g, images) : std::vector<std::optional<Eigen::Vector3d>>(n);
   // Each marker's 3D prediction through this frame's poses, and its image per view.
   std::vector<std::optional<Eigen::Vector3d>> world_of(n);
   std::array<std::vector<std::optional<Eigen::Vector2d>>, 2> px_of;
@@ -675,15 +738,15 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       } else {
         continue;
       }
-    } else if (tracks_[i].head_mm) {
-      head = *tracks_[i].head_mm;
-      // Moved as its neighbours measured in this frame have since it was last placed.
+    } else if (tracks_[i].placed_mm) {
+      head = *tracks_[i].placed_mm;
+      // Moved as its neighbours placed in this frame have moved since it was last placed.
       if (g.head_valid) {
         Eigen::Vector3d shift = Eigen::Vector3d::Zero();
         int count = 0;
-        for (const auto& [j, then] : tracks_[i].anchors) {
-          if (!g.markers[j].valid) continue;
-          shift += g.markers[j].head_mm - then;
+        for (const auto& [j, then] : tracks_[i].placed_anchors) {
+          if (!placed_now[j]) continue;
+          shift += *placed_now[j] - then;
           ++count;
         }
         if (count > 0) head += shift / count;

@@ -145,12 +145,21 @@ class Tracker {
     std::array<ViewTrack, 2> views;
     std::optional<Eigen::Vector3d> head_mm;  // last measured position in the head frame
     int64_t head_frame = 0;                  // the frame of head_mm
-    /// Its neighbours' head-frame positions in that frame (marker, position): a marker lost
-    /// for a while is predicted to have moved as they have since (the skin moves smoothly).
-    std::vector<std::pair<size_t, Eigen::Vector3d>> anchors;
+    /// Its last placement in the head frame (skin markers): its triangulated position, or,
+    /// measured in one view only, the point on that view's ray at its predicted depth (a bead
+    /// never triangulated, such as skin02, seen in the front view only, is then predicted from
+    /// where it was seen, not from its rest position). With its neighbours' placements in that
+    /// frame (marker, position; one-view ones included): a marker lost for a while is
+    /// predicted to have moved as they have since (the skin moves smoothly).
+    std::optional<Eigen::Vector3d> placed_mm;
+    std::vector<std::pair<size_t, Eigen::Vector3d>> placed_anchors;
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+  /// Each skin marker's placement in the head frame of `g` (a valid head pose): triangulated
+  /// if it is, else from its one measured view in `images` at its predicted depth.
+  std::vector<std::optional<Eigen::Vector3d>> Placements(
+      const FrameGeometry& g, const std::vector<MarkerImages>& images) const;
   /// A bead's silhouette radius (px) in view v from its diameter and the depth of `world`;
   /// 0 if it is behind the camera.
   double ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const;

@@ -274,6 +274,81 @@ TEST(Tracker, TheProfileViewsLampFollowsTheFrontsAcrossTakes) {
   }
 }
 
+// No identity swap in a single view (issue 5): the fastest jaw movements of the reference
+// corpus (16 frames a take, the jaw's chin beads moving up to ~20 px a frame), tracked with the
+// lamps as the session pipeline does, from each take's first-frame clicks. Each view's found,
+// non-ambiguous, consistent measure is compared with its marker's true image: none may lie
+// more than 3 px off (beads are 10 px or more apart, a measure's error a fraction of a pixel).
+// Beads seen in one view only (skin01..08 in the front view) have no 3D position, so the 3D
+// identity check cannot catch them; before they were predicted from their last one-view
+// sighting, item a's skin02 and skin07 took their neighbours' beads in the front view at the
+// jaw's first frames and kept them (28 such measures in that take).
+TEST(Tracker, NoSingleViewSwapOverTheFastestCorpusTakes) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
+  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
+  constexpr size_t kFrames = 16;
+  int checked = 0, swaps = 0, takes = 0;
+  double worst = 0;
+  std::string worst_at;
+  for (size_t index = 0; index < corpus.size(); ++index) {
+    const std::string& item = corpus[index].id;
+    if (std::find(items.begin(), items.end(), item) == items.end()) continue;
+    ++takes;
+    // The seeds of the corpus scratch runs (take index + 1000), in which item a swapped.
+    synth::SceneOptions so;
+    so.seed = 1000 + index;
+    const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
+    const auto session = synth::GenerateSession({item}, kFrames, 1000 + index);
+    TrackerOptions options;
+    options.estimate_light = true;
+    Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                    {testing::RegionRect(scene.rig(), calib::View::kFront),
+                     testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                    layout, synth::DefaultWorldFromHead(), options);
+    tracker.SetInitialImages(
+        testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true));
+    cv::Mat bgr;
+    int take_checked = 0, take_swaps = 0;
+    for (size_t f = 0; f < session.size(); ++f) {
+      const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+      const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
+      std::map<std::string, const synth::PointTruth*> by_name;
+      for (const auto& p : truth.points) by_name[p.name] = &p;
+      for (size_t i = 0; i < layout.markers.size(); ++i)
+        for (size_t v = 0; v < 2; ++v) {
+          const BeadMeasurement& b = out.beads[i][v];
+          if (!b.found() || out.flags[i].ambiguous[v] || out.flags[i].inconsistent) continue;
+          const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
+          const double e = (b.centre_px - p.image_px[static_cast<int>(v)]).norm();
+          ++take_checked;
+          if (e > worst) {
+            worst = e;
+            worst_at = item + " frame " + std::to_string(f) + " " + p.name + " view " +
+                       std::to_string(v);
+          }
+          if (e > 3.0) {
+            ++take_swaps;
+            std::printf("  on another bead: take %s frame %zu %s view %zu, %.2f px off\n",
+                        item.c_str(), f, p.name.c_str(), v, e);
+          }
+        }
+    }
+    std::printf("take %s: %d measures, %d more than 3 px off\n", item.c_str(), take_checked,
+                take_swaps);
+    // Not a vacuous pass: most of the ~64 images a frame are measured.
+    EXPECT_GT(take_checked, 50 * static_cast<int>(kFrames)) << item;
+    checked += take_checked;
+    swaps += take_swaps;
+  }
+  std::printf("%d takes, %d single-view measures: %d more than 3 px off; worst %.2f px (%s)\n",
+              takes, checked, swaps, worst, worst_at.c_str());
+  EXPECT_EQ(takes, static_cast<int>(items.size()));
+  EXPECT_EQ(swaps, 0);
+}
+
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
 // bench_tracking's fastest case): each measured bead's radius stays near the one its
 // diameter and depth give. (Each
