@@ -408,6 +408,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     if (p.valid && out.geometry.head_valid) {
       t.head_mm = p.head_mm;
       t.head_frame = frame;
+      t.anchors.clear();
+      for (size_t j : neighbours_[i])
+        if (out.geometry.markers[j].valid)
+          t.anchors.emplace_back(j, out.geometry.markers[j].head_mm);
     }
   }
   // Each skin marker's placement (one-view measures too) and its neighbours' then.
@@ -738,19 +742,40 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       } else {
         continue;
       }
-    } else if (tracks_[i].placed_mm) {
-      head = *tracks_[i].placed_mm;
-      // Moved as its neighbours placed in this frame have moved since it was last placed.
-      if (g.head_valid) {
+    } else if (tracks_[i].head_mm || tracks_[i].placed_mm) {
+      // Moved as its neighbours measured in this frame have since it was last placed: from
+      // its last triangulated position by its triangulated neighbours, if any of them is
+      // triangulated now; else from its last placement (one view at its predicted depth, or
+      // triangulated) by its neighbours placed then and now (one-view ones too: skin01..08
+      // are seen in the front view only, and a fast jaw movement can fail every triangulated
+      // chin bead's 3D check).
+      auto shifted = [&](const Eigen::Vector3d& from,
+                         const std::vector<std::pair<size_t, Eigen::Vector3d>>& anchors,
+                         auto now) -> std::optional<Eigen::Vector3d> {
         Eigen::Vector3d shift = Eigen::Vector3d::Zero();
         int count = 0;
-        for (const auto& [j, then] : tracks_[i].placed_anchors) {
-          if (!placed_now[j]) continue;
-          shift += *placed_now[j] - then;
+        for (const auto& [j, then] : anchors) {
+          const std::optional<Eigen::Vector3d> at = now(j);
+          if (!at) continue;
+          shift += *at - then;
           ++count;
         }
-        if (count > 0) head += shift / count;
-      }
+        if (count == 0) return std::nullopt;
+        return Eigen::Vector3d(from + shift / count);
+      };
+      std::optional<Eigen::Vector3d> moved;
+      if (g.head_valid && tracks_[i].head_mm)
+        moved = shifted(*tracks_[i].head_mm, tracks_[i].anchors,
+                        [&](size_t j) -> std::optional<Eigen::Vector3d> {
+                          if (!g.markers[j].valid) return std::nullopt;
+                          return g.markers[j].head_mm;
+                        });
+      if (!moved && g.head_valid && tracks_[i].placed_mm)
+        moved = shifted(*tracks_[i].placed_mm, tracks_[i].placed_anchors,
+                        [&](size_t j) { return placed_now[j]; });
+      head = moved                 ? *moved
+             : tracks_[i].head_mm ? *tracks_[i].head_mm
+                                  : *tracks_[i].placed_mm;
     } else {
       head = m.rest_mm;
     }

@@ -145,12 +145,14 @@ class Tracker {
     std::array<ViewTrack, 2> views;
     std::optional<Eigen::Vector3d> head_mm;  // last measured position in the head frame
     int64_t head_frame = 0;                  // the frame of head_mm
+    /// Its neighbours' head-frame positions in that frame (marker, position): a marker lost
+    /// for a while is predicted to have moved as they have since (the skin moves smoothly).
+    std::vector<std::pair<size_t, Eigen::Vector3d>> anchors;
     /// Its last placement in the head frame (skin markers): its triangulated position, or,
-    /// measured in one view only, the point on that view's ray at its predicted depth (a bead
-    /// never triangulated, such as skin02, seen in the front view only, is then predicted from
-    /// where it was seen, not from its rest position). With its neighbours' placements in that
-    /// frame (marker, position; one-view ones included): a marker lost for a while is
-    /// predicted to have moved as they have since (the skin moves smoothly).
+    /// measured in one view only, the point on that view's ray at its predicted depth. A bead
+    /// never triangulated (skin02, seen in the front view only) is then predicted from where it
+    /// was last seen, not from its rest position, moved as its neighbours placed in that frame
+    /// (marker, position; one-view ones included) have moved since.
     std::optional<Eigen::Vector3d> placed_mm;
     std::vector<std::pair<size_t, Eigen::Vector3d>> placed_anchors;
   };

@@ -326,8 +326,8 @@ TEST(Tracker, NoSingleViewSwapOverTheFastestCorpusTakes) {
           ++take_checked;
           if (e > worst) {
             worst = e;
-            worst_at = item + " frame " + std::to_string(f) + " " + p.name + " view " +
-                       std::to_string(v);
+            worst_at =
+                item + " frame " + std::to_string(f) + " " + p.name + " view " + std::to_string(v);
           }
           if (e > 3.0) {
             ++take_swaps;
