@@ -153,9 +153,20 @@ class Tracker {
     /// Its neighbours' head-frame positions in that frame (marker, position): a marker lost
     /// for a while is predicted to have moved as they have since (the skin moves smoothly).
     std::vector<std::pair<size_t, Eigen::Vector3d>> anchors;
+    /// Its last placement in the head frame (skin markers): its triangulated position, or,
+    /// measured in one view only, the point on that view's ray at its predicted depth. A bead
+    /// never triangulated (skin02, seen in the front view only) is then predicted from where it
+    /// was last seen, not from its rest position, moved as its neighbours placed in that frame
+    /// (marker, position; one-view ones included) have moved since.
+    std::optional<Eigen::Vector3d> placed_mm;
+    std::vector<std::pair<size_t, Eigen::Vector3d>> placed_anchors;
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+  /// Each skin marker's placement in the head frame of `g` (a valid head pose): triangulated
+  /// if it is, else from its one measured view in `images` at its predicted depth.
+  std::vector<std::optional<Eigen::Vector3d>> Placements(
+      const FrameGeometry& g, const std::vector<MarkerImages>& images) const;
   /// A bead's silhouette radius (px) in view v from its diameter and the depth of `world`;
   /// 0 if it is behind the camera.
   double ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const;
