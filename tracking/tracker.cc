@@ -438,11 +438,23 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
     // flagged inconsistent (the geometry is then computed without it).
     std::fill(jumped.begin(), jumped.end(), 0);
     if (!out.geometry.head_valid) return;
+    // The splint's markers, all triangulated and fitting the splint's shape (the jaw's rigid
+    // fit within splint_rigid_mm), have each its own bead: the jaw may move them farther
+    // than max_step_mm in a frame.
+    int splint_valid = 0, splint_total = 0;
+    for (int i : layout_.IndicesOf(MarkerKind::kSplint)) {
+      ++splint_total;
+      splint_valid += out.geometry.markers[static_cast<size_t>(i)].valid;
+    }
+    const bool splint_rigid = out.geometry.jaw_valid && splint_valid >= 3 &&
+                              splint_valid == splint_total &&
+                              out.geometry.jaw_fit_rms_mm <= options_.splint_rigid_mm;
     bool any = false;
     for (size_t i = 0; i < n; ++i) {
       const MarkerPoint& p = out.geometry.markers[i];
       const MarkerTrack& t = tracks_[i];
       if (!p.valid || !t.head_mm || frame <= t.head_frame) continue;
+      if (splint_rigid && layout_.markers[i].kind == MarkerKind::kSplint) continue;
       const double frames = static_cast<double>(std::min<int64_t>(frame - t.head_frame, 10));
       if ((p.head_mm - *t.head_mm).norm() > options_.max_step_mm * frames) {
         jumped[i] = 1;
@@ -834,9 +846,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (!moved && g.head_valid && tracks_[i].placed_mm)
         moved = shifted(*tracks_[i].placed_mm, tracks_[i].placed_anchors,
                         [&](size_t j) { return placed_now[j]; });
-      head = moved                 ? *moved
-             : tracks_[i].head_mm ? *tracks_[i].head_mm
-                                  : *tracks_[i].placed_mm;
+      head = moved ? *moved : tracks_[i].head_mm ? *tracks_[i].head_mm : *tracks_[i].placed_mm;
     } else {
       head = m.rest_mm;
     }

@@ -41,6 +41,10 @@ struct TrackerOptions {
   /// The most a marker moves in the head frame per frame (mm): a larger step means it took
   /// another bead (flagged inconsistent, not used).
   double max_step_mm = 4.0;
+  /// ...except the splint's markers when all of them are triangulated and the jaw's rigid fit
+  /// to them is within this RMS distance (mm): they then have the splint's shape, so each has
+  /// its own bead, and the jaw may move them farther in a frame.
+  double splint_rigid_mm = 0.3;
   /// Without a jaw pose, the splint markers' pattern is searched for this far (px) around
   /// their last prediction, by their colour (a fast jaw movement takes them out of reach),
   /// and matched to it under a 2D rigid motion.

@@ -284,15 +284,15 @@ TEST(Tracker, TheProfileViewsLampFollowsTheFrontsAcrossTakes) {
 // identity check cannot catch them; before they were predicted from their last one-view
 // sighting, item a's skin02 and skin07 took their neighbours' beads in the front view at the
 // jaw's first frames and kept them (28 such measures in that take).
-TEST(Tracker, NoSingleViewSwapOverTheFastestCorpusTakes) {
+TEST(Tracker, NoSingleViewSwapAndTheJawInEveryFrameOfTheFastestCorpusTakes) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const TrackingLayout layout =
       TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
   const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
   const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
   constexpr size_t kFrames = 16;
-  int checked = 0, swaps = 0, takes = 0;
-  double worst = 0;
+  int checked = 0, swaps = 0, takes = 0, jaw_frames = 0;
+  double worst = 0, incisor_ss = 0, incisor_worst = 0;
   std::string worst_at;
   for (size_t index = 0; index < corpus.size(); ++index) {
     const std::string& item = corpus[index].id;
@@ -318,6 +318,13 @@ TEST(Tracker, NoSingleViewSwapOverTheFastestCorpusTakes) {
       const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
       std::map<std::string, const synth::PointTruth*> by_name;
       for (const auto& p : truth.points) by_name[p.name] = &p;
+      // The jaw opens fastest here (the splint moves more than max_step_mm in a frame).
+      if (out.geometry.jaw_valid) {
+        ++jaw_frames;
+        const double e = (out.geometry.incisor_head_mm - by_name.at("incisor")->head_mm).norm();
+        incisor_ss += e * e;
+        incisor_worst = std::max(incisor_worst, e);
+      }
       for (size_t i = 0; i < layout.markers.size(); ++i)
         for (size_t v = 0; v < 2; ++v) {
           const BeadMeasurement& b = out.beads[i][v];
@@ -346,8 +353,12 @@ TEST(Tracker, NoSingleViewSwapOverTheFastestCorpusTakes) {
   }
   std::printf("%d takes, %d single-view measures: %d more than 3 px off; worst %.2f px (%s)\n",
               takes, checked, swaps, worst, worst_at.c_str());
+  std::printf("jaw pose in %d of %zu frames, incisor RMS %.3f mm, worst %.3f mm\n", jaw_frames,
+              takes * kFrames, std::sqrt(incisor_ss / std::max(1, jaw_frames)), incisor_worst);
   EXPECT_EQ(takes, static_cast<int>(items.size()));
   EXPECT_EQ(swaps, 0);
+  EXPECT_EQ(jaw_frames, static_cast<int>(takes * kFrames));
+  EXPECT_LE(incisor_worst, 0.3);
 }
 
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
