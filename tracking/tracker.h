@@ -69,7 +69,7 @@ struct TrackerOptions {
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
-  /// tracker's hidden-bead test take it flags more visible beads as hidden (precision 0.945
+  /// tracker's hidden-bead test take it flags more visible beads as hidden (precision 0.954
   /// against 0.963), and why is not understood yet. The session pipeline turns it on (no wrong
   /// identity over the 34-item session, tests/pipeline/identity_test.cc), as does
   /// `artiface track --lamps`.

@@ -135,7 +135,7 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_
   // not measured there).
   EXPECT_EQ(swaps, 0);
   // Not yet the criterion (precision >= 0.99): the detector refuses a visible bead in
-  // the profile view now and then (false "hidden" flags; precision 0.963 here, 0.945 with the
+  // the profile view now and then (false "hidden" flags; precision 0.963 here, 0.954 with the
   // lamps): skin17, a fifth to a quarter of its disc under skin12's occluder, which in the
   // profile view has the colour of the bead's unlit body (docs/tracking.md). This bound
   // guards what holds today.
@@ -149,7 +149,7 @@ TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrameWithTheLamps) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/true, 0.94);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(/*estimate_light=*/true, 0.95);
 }
 
 TEST(Tracker, RejectsAFrameOfTheWrongSize) {
