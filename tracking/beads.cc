@@ -119,11 +119,11 @@ struct BrightnessBackground {
   }
 };
 
-// The brightness of a Lambertian sphere with ambient light seen over a local background
-// plane, rendered per pixel by supersampling the silhouette and blurred by the optics: the
-// fallback where the background has too little chroma (dark skin, the dark backdrop at the
-// face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient
-// level, the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
+// The brightness of a Lambertian sphere with ambient light seen over the local background
+// (BrightnessBackground), rendered per pixel by supersampling the silhouette and blurred by the
+// optics: the fallback where the background has too little chroma (dark skin, the dark backdrop at
+// the face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient level,
+// the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
 template <typename T>  // double, or an Eigen array (coefficient-wise)
 T Pow32(T x) {
   x *= x;
@@ -771,30 +771,23 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     background.level = plane(2, 0);
     background.bar_level = plane(3, 0);
     if (opt.curved_background && !bars) {
-      using Vec7 = Eigen::Matrix<double, 7, 1>;
-      Eigen::Matrix<double, 7, 7> ata = Eigen::Matrix<double, 7, 7>::Zero();
-      Vec7 atb = Vec7::Zero();
+      using Vec6 = Eigen::Matrix<double, 6, 1>;
+      Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
+      Vec6 atb = Vec6::Zero();
       int k = 0;
       for (size_t i = 0; i < ring.size(); ++i) {
         if (!use[i]) continue;
         const RingPixel& rp = ring[i];
-        Vec7 a;
-        a << rp.dx, rp.dy, 1, rp.bar, rp.dx * rp.dx, rp.dx * rp.dy, rp.dy * rp.dy;
+        Vec6 a;
+        a << rp.dx, rp.dy, 1, rp.dx * rp.dx, rp.dx * rp.dy, rp.dy * rp.dy;
         ata += a * a.transpose();
         atb += a * rp.q.x();
         ++k;
       }
       if (k >= 20) {
-        if (!bars || ata(3, 3) <= 1.0) {  // no bar term (as for the plane)
-          ata.row(3).setZero();
-          ata.col(3).setZero();
-          ata(3, 3) = 1;
-          atb(3) = 0;
-        }
-        const Vec7 sol = ata.ldlt().solve(atb);
+        const Vec6 sol = ata.ldlt().solve(atb);
         background.gradient = sol.head<2>();
         background.level = sol(2);
-        background.bar_level = sol(3);
         background.curvature = sol.tail<3>();
       }
     }

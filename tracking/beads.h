@@ -48,7 +48,8 @@ struct BeadDetectorOptions {
   double second_start_rms = 0.02;
   /// The shaded fit's background in brightness: a quadratic surface fitted on the ring around
   /// the bead (true), or the ring's plane. Next to a shading edge (beside the nose, under the
-  /// lips) the skin's brightness curves across the bead, and a plane biases the centre.
+  /// lips) the skin's brightness curves across the bead, and a plane biases the centre. (The
+  /// plane stays for the splint's markers, whose background includes its arms: BeadPrior::bars.)
   bool curved_background = true;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
