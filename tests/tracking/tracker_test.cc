@@ -19,6 +19,19 @@
 namespace artiface::tracking {
 namespace {
 
+// A tracker on the scene's true cameras and view regions, labelled by a click on each marker
+// of the first frame (`first`), to the nearest pixel.
+Tracker LabelledTracker(const synth::SceneRenderer& scene, const TrackingLayout& layout,
+                        const synth::FrameArticulation& first, const TrackerOptions& options) {
+  Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                  {testing::RegionRect(scene.rig(), calib::View::kFront),
+                   testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                  layout, synth::DefaultWorldFromHead(), options);
+  tracker.SetInitialImages(
+      testing::ClicksFromTruth(layout, scene.Truth(0, first), /*round_to_pixel=*/true));
+  return tracker;
+}
+
 // With or without the lamps (TrackerOptions::estimate_light: the shaded refinement of
 // locked-on beads), precision held to `min_precision`.
 void FlagsHiddenBeadsAndResumesAfterABlankFrame(bool estimate_light, double min_precision) {
@@ -247,12 +260,7 @@ TEST(Tracker, TheProfileViewsLampFollowsTheFrontsAcrossTakes) {
       TrackerOptions options;
       options.estimate_light = true;
       options.one_lamp = one_lamp;
-      Tracker tracker(calib::ViewCamerasOf(scene.rig()),
-                      {testing::RegionRect(scene.rig(), calib::View::kFront),
-                       testing::RegionRect(scene.rig(), calib::View::kProfile)},
-                      layout, synth::DefaultWorldFromHead(), options);
-      tracker.SetInitialImages(
-          testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true));
+      Tracker tracker = LabelledTracker(scene, layout, session[0], options);
       cv::Mat bgr;
       for (size_t f = 0; f < 2; ++f) {
         scene.Render(static_cast<int64_t>(f), session[f], bgr);
@@ -305,12 +313,7 @@ TEST(Tracker, NoSingleViewSwapAndTheJawInEveryFrameOfTheFastestCorpusTakes) {
     const auto session = synth::GenerateSession({item}, kFrames, 1000 + index);
     TrackerOptions options;
     options.estimate_light = true;
-    Tracker tracker(calib::ViewCamerasOf(scene.rig()),
-                    {testing::RegionRect(scene.rig(), calib::View::kFront),
-                     testing::RegionRect(scene.rig(), calib::View::kProfile)},
-                    layout, synth::DefaultWorldFromHead(), options);
-    tracker.SetInitialImages(
-        testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true));
+    Tracker tracker = LabelledTracker(scene, layout, session[0], options);
     cv::Mat bgr;
     int take_checked = 0, take_swaps = 0;
     for (size_t f = 0; f < session.size(); ++f) {
