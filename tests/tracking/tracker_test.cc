@@ -283,6 +283,76 @@ TEST(Tracker, TheProfileViewsLampFollowsTheFrontsAcrossTakes) {
   }
 }
 
+// The labelled first frame's beads are found by their outline (their tracks are not locked
+// on yet) and then refined by the lamps, as a locked-on bead is (TrackerOptions::
+// refine_step_px): with the lamps given, and with the lamps estimated on that frame. The
+// refinement must not cost a bead in the frames after (a refined measure has no ring noise of
+// its own; the view's noise, estimated from the beads' ring noise, was once left unset).
+TEST(Tracker, RefinesTheLabelledFrameByTheLamps) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const std::vector<std::pair<std::string, int>> takes{{"i", 0}, {"u", 2}, {"apa", 12}};
+  for (const bool given : {true, false}) {
+    // Per view: frame 0's squared errors and count; the measures found in frames 1-2.
+    std::array<std::array<double, 2>, 2> ss{}, count{};
+    std::array<int, 2> found_after{0, 0};
+    for (const auto& [item, index] : takes) {
+      synth::SceneOptions so;
+      so.seed = static_cast<uint64_t>(1000 + index);
+      const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
+      const auto session = synth::GenerateSession({item}, 3, static_cast<uint64_t>(1000 + index));
+      for (int refine = 0; refine < 2; ++refine) {
+        TrackerOptions options;
+        if (given) {
+          options.light_in_view = {scene.LightInView(calib::View::kFront),
+                                   scene.LightInView(calib::View::kProfile)};
+        } else {
+          options.estimate_light = true;
+        }
+        if (!refine) options.refine_step_px = 0;
+        Tracker tracker = LabelledTracker(scene, layout, session[0], options);
+        cv::Mat bgr;
+        for (size_t f = 0; f < session.size(); ++f) {
+          const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+          const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
+          std::map<std::string, const synth::PointTruth*> by_name;
+          for (const auto& p : truth.points) by_name[p.name] = &p;
+          for (size_t i = 0; i < layout.markers.size(); ++i)
+            for (size_t v = 0; v < 2; ++v) {
+              const BeadMeasurement& b = out.beads[i][v];
+              if (!b.found() || out.flags[i].ambiguous[v] || out.flags[i].inconsistent) continue;
+              if (f > 0) {
+                found_after[static_cast<size_t>(refine)]++;
+                continue;
+              }
+              const double e =
+                  (b.centre_px - by_name.at(layout.markers[i].name)->image_px[static_cast<int>(v)])
+                      .norm();
+              if (e > 1.5) continue;  // not this bead (none expected)
+              ss[static_cast<size_t>(refine)][v] += e * e;
+              count[static_cast<size_t>(refine)][v] += 1;
+            }
+        }
+      }
+    }
+    auto rms = [&](int refine, size_t v) {
+      return std::sqrt(ss[static_cast<size_t>(refine)][v] / count[static_cast<size_t>(refine)][v]);
+    };
+    std::printf(
+        "labelled frame, lamps %s: front %.4f -> %.4f px, profile %.4f -> %.4f px refined; "
+        "measures in the next two frames %d -> %d\n",
+        given ? "given" : "estimated on it", rms(0, 0), rms(1, 0), rms(0, 1), rms(1, 1),
+        found_after[0], found_after[1]);
+    EXPECT_EQ(count[1][0], count[0][0]);
+    EXPECT_EQ(count[1][1], count[0][1]);
+    EXPECT_LT(rms(1, 0), 0.7 * rms(0, 0));
+    EXPECT_LT(rms(1, 1), 0.7 * rms(0, 1));
+    EXPECT_LE(rms(1, 1), 0.08);
+    EXPECT_GE(found_after[1], found_after[0]);
+  }
+}
+
 // No identity swap in a single view (issue 5): the fastest jaw movements of the reference
 // corpus (16 frames a take, the jaw's chin beads moving up to ~20 px a frame), tracked with the
 // lamps as the session pipeline does, from each take's first-frame clicks. Each view's found,
