@@ -152,8 +152,8 @@ void RegisterTrackCommand(CLI::App& app) {
       ->check(CLI::ExistingFile);
   c->add_flag("--lamps", a->lamps,
               "estimate the lamp's direction from the first frame's beads and refine every "
-              "locked-on bead by its shading, as `session process` does (more accurate centres; "
-              "docs/tracking.md)");
+              "bead by its shading from that frame on, as `session process` does (more accurate "
+              "centres; docs/tracking.md)");
   c->add_flag("--quiet", a->quiet, "no progress on standard error");
   c->callback([a] { RunTrack(*a); });
 }
