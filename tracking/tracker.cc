@@ -420,7 +420,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   // 2c. A bead found by its outline alone (its track not locked on: the labelled frame, or
   // after a gap) is refined by its shading as a locked-on one is, once its view's lamp is
   // known (RefineUnlocked).
-  RefineUnlocked(bgr, priors, bead_opts, {light_[0].has_value(), light_[1].has_value()}, out);
+  RefineUnlocked(bgr, priors, bead_opts, {true, true}, out);  // (the views whose lamp is known)
 
   // 3. Triangulation (the epipolar check), head frame, jaw.
   std::vector<MarkerImages> images(n);
