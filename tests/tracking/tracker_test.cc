@@ -353,6 +353,56 @@ TEST(Tracker, RefinesTheLabelledFrameByTheLamps) {
   }
 }
 
+// The issue's bead 3D measure: every marker triangulated in every frame of a spread of the
+// corpus's takes (every fourth of the 34, 16 frames each; the lamps estimated on each take's
+// labelled first frame), in the head frame, against the generator's truth. Over all 34 takes
+// (docs/tracking.md) it is 0.047 mm.
+TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
+  constexpr size_t kFrames = 16;
+  std::array<double, 3> ss{0, 0, 0};  // per marker kind
+  std::array<int, 3> count{0, 0, 0};
+  int takes = 0;
+  for (size_t index = 0; index < corpus.size(); index += 4) {
+    ++takes;
+    synth::SceneOptions so;
+    so.seed = 1000 + index;
+    const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
+    const auto session = synth::GenerateSession({corpus[index].id}, kFrames, 1000 + index);
+    TrackerOptions options;
+    options.estimate_light = true;
+    Tracker tracker = LabelledTracker(scene, layout, session[0], options);
+    cv::Mat bgr;
+    for (size_t f = 0; f < session.size(); ++f) {
+      const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+      const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
+      if (!out.geometry.head_valid) continue;
+      std::map<std::string, const synth::PointTruth*> by_name;
+      for (const auto& p : truth.points) by_name[p.name] = &p;
+      for (size_t i = 0; i < layout.markers.size(); ++i) {
+        const MarkerPoint& m = out.geometry.markers[i];
+        if (!m.valid || out.flags[i].inconsistent) continue;
+        const size_t kind = static_cast<size_t>(layout.markers[i].kind);
+        ss[kind] += (m.head_mm - by_name.at(layout.markers[i].name)->head_mm).squaredNorm();
+        ++count[kind];
+      }
+    }
+  }
+  const double all = std::sqrt((ss[0] + ss[1] + ss[2]) / (count[0] + count[1] + count[2]));
+  auto rms = [&](size_t kind) { return std::sqrt(ss[kind] / count[kind]); };
+  std::printf(
+      "bead 3D in the head frame, %d takes of %zu frames: %.4f mm RMS over %d marker points "
+      "(skin %.4f, references %.4f, splint %.4f)\n",
+      takes, kFrames, all, count[0] + count[1] + count[2], rms(0), rms(1), rms(2));
+  EXPECT_EQ(takes, 9);
+  // Not a vacuous pass: most markers are triangulated in most frames.
+  EXPECT_GT(count[0] + count[1] + count[2], 9 * static_cast<int>(kFrames) * 25);
+  EXPECT_LE(all, 0.05);
+}
+
 // No identity swap in a single view (issue 5): the fastest jaw movements of the reference
 // corpus (16 frames a take, the jaw's chin beads moving up to ~20 px a frame), tracked with the
 // lamps as the session pipeline does, from each take's first-frame clicks. Each view's found,
