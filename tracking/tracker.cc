@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 #include <opencv2/imgproc.hpp>
 
+#include "calib/triangulate.h"
 #include "tracking/assignment.h"
 #include "util/error.h"
 
@@ -28,29 +29,17 @@ void ArmsOf(const TrackingLayout& layout, size_t i, OtherEnd other_end, BeadPrio
   }
 }
 
-// The point of view `camera`'s ray through `px` at the depth (camera z) of `guess_world`:
-// Newton steps on the lateral camera coordinates through the distorted projection.
+// The point of view `camera`'s ray through `px` at the depth (camera z) of `guess_world`.
 std::optional<Eigen::Vector3d> AtDepthOnRay(const calib::ViewCamera& camera,
                                             const Eigen::Vector2d& px,
                                             const Eigen::Vector3d& guess_world) {
   const Eigen::Matrix3d r = camera.cam_from_world.leftCols<3>();
   const Eigen::Vector3d t = camera.cam_from_world.col(3);
-  Eigen::Vector3d c = r * guess_world + t;
-  if (!(c.z() > 0)) return std::nullopt;
-  const std::array<double, calib::kNumIntrinsicParams> k = calib::IntrinsicParams(camera);
-  const double h = 1e-4 * c.z();
-  for (int iteration = 0; iteration < 6; ++iteration) {
-    const Eigen::Vector2d f = calib::ProjectWithParams(k.data(), c.x(), c.y(), c.z());
-    const Eigen::Vector2d e = px - f;
-    if (e.norm() < 1e-4) break;
-    Eigen::Matrix2d jacobian;
-    jacobian.col(0) = (calib::ProjectWithParams(k.data(), c.x() + h, c.y(), c.z()) - f) / h;
-    jacobian.col(1) = (calib::ProjectWithParams(k.data(), c.x(), c.y() + h, c.z()) - f) / h;
-    if (!(std::abs(jacobian.determinant()) > 1e-12)) return std::nullopt;
-    c.head<2>() += jacobian.inverse() * e;
-  }
+  const double z = (r * guess_world + t).z();
+  if (!(z > 0)) return std::nullopt;
+  const Eigen::Vector2d n = calib::NormalisedFromPixel(camera, px);
   // The linear part is orthogonal (a rotation, or a reflection for the mirror's view).
-  return Eigen::Vector3d(r.transpose() * (c - t));
+  return Eigen::Vector3d(r.transpose() * (Eigen::Vector3d(n.x() * z, n.y() * z, z) - t));
 }
 
 }  // namespace
@@ -180,7 +169,6 @@ std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
 
 std::array<bool, 2> Tracker::EstimateLamps(const cv::Mat& bgr,
                                            const std::vector<MarkerImages>& images,
-                                           const std::vector<char>& jumped,
                                            const TrackedFrame& out) {
   // From this frame's triangulated beads (their centres as measured, their radii from their
   // depth), at most 16 of them spread over the layout.
@@ -204,7 +192,7 @@ std::array<bool, 2> Tracker::EstimateLamps(const cv::Mat& bgr,
     std::vector<BeadPrior> beads;
     for (size_t i = 0; i < n; ++i) {
       const MarkerPoint& p = out.geometry.markers[i];
-      if (!p.valid || !images[i].image_px[v] || jumped[i]) continue;
+      if (!p.valid || !images[i].image_px[v]) continue;  // (a marker that jumped has none)
       // White beads only: the splint's coloured markers are small, touch the splint's bars in
       // the profile view, and their shading is modelled in chroma with a highlight term (with
       // them among the 16, the profile's own estimate flipped by 170 deg in a scratch run).
@@ -471,7 +459,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   // 3b. The lamps: once per view, from the first frame with enough triangulated beads; that
   // frame's beads are then refined by them too (2c), and its geometry computed again.
   if (options_.estimate_light) {
-    const std::array<bool, 2> fresh = EstimateLamps(bgr, images, jumped, out);
+    const std::array<bool, 2> fresh = EstimateLamps(bgr, images, out);
     if (fresh[0] || fresh[1]) {
       RefineUnlocked(bgr, priors, bead_opts, fresh, out);
       geometry();

@@ -186,7 +186,7 @@ class Tracker {
   /// Each view's lamp not yet known, estimated from this frame's triangulated white beads;
   /// per view, whether it was found now.
   std::array<bool, 2> EstimateLamps(const cv::Mat& bgr, const std::vector<MarkerImages>& images,
-                                    const std::vector<char>& jumped, const TrackedFrame& out);
+                                    const TrackedFrame& out);
   /// In the views flagged, each bead found by its outline while its track is not locked on,
   /// refined by the shaded fit from the centre found (TrackerOptions::refine_step_px).
   void RefineUnlocked(const cv::Mat& bgr, const std::array<std::vector<BeadPrior>, 2>& priors,
