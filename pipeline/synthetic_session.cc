@@ -87,13 +87,15 @@ SyntheticStudy WriteSyntheticStudy(const SyntheticStudyOptions& o) {
     take.content_hash = FileContentHash(video);
     take.frame_count = static_cast<int>(frames.size());
     const auto id = s.AddTake(take, frames);
-    // The simulated clicks: every marker visible in a view of frame 0, to the nearest pixel.
+    // The simulated clicks: each reference (or every marker) visible in a view of frame 0, to
+    // the nearest pixel.
     std::vector<session::MarkerLabel> clicks;
     for (const synth::TruthPointRow& r :
          synth::ReadTruthPoints(st.take_dirs[i] / "truth_points.csv")) {
       if (r.frame != 0) break;
-      const bool marker = r.name.rfind("skin", 0) == 0 || r.name.rfind("ref", 0) == 0 ||
-                          r.name.rfind("splint", 0) == 0;
+      const bool reference = r.name.rfind("ref", 0) == 0;
+      const bool marker = reference || (o.click_every_marker && (r.name.rfind("skin", 0) == 0 ||
+                                                                 r.name.rfind("splint", 0) == 0));
       if (!marker || r.lost) continue;
       for (int v = 0; v < 2; ++v)
         if (r.visible[static_cast<size_t>(v)])

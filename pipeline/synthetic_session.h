@@ -22,6 +22,10 @@ struct SyntheticStudyOptions {
   int frames_per_item = 16;
   int calibration_frames = 10;
   std::uint64_t seed = 1;
+  /// The simulated clicks of each take's labelling: on the three references only (a click a
+  /// reference and view, six a take: the tracker finds the other markers from them), or on
+  /// every marker visible in a view of the first frame.
+  bool click_every_marker = false;
   std::function<void(const std::string& what, int done, int total)> progress;
 };
 
@@ -31,9 +35,10 @@ struct SyntheticStudy {
   std::vector<std::string> items;
 };
 
-/// Writes the study. The labelling of each take stands for the researcher's clicks: every
-/// marker visible in a view of the first frame, at its true image position rounded to the
-/// nearest pixel (what the tracking tests use too). Nothing else comes from the truth.
+/// Writes the study. The labelling of each take stands for the researcher's clicks: each
+/// reference (or every marker, SyntheticStudyOptions::click_every_marker) visible in a view
+/// of the first frame, at its true image position rounded to the nearest pixel (what the
+/// tracking tests use too). Nothing else comes from the truth.
 SyntheticStudy WriteSyntheticStudy(const SyntheticStudyOptions& options);
 
 /// Recovered minus true, over the representative frames of the items.

@@ -151,6 +151,15 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
   return placed;
 }
 
+bool Tracker::Unplaced(size_t i) const {
+  if (!options_.grow_unlabelled || layout_.markers[i].kind != MarkerKind::kSkin) return false;
+  const MarkerTrack& t = tracks_[i];
+  if (t.head_mm || t.placed_mm) return false;
+  for (const ViewTrack& vt : t.views)
+    if (vt.seen_px || vt.last_px) return false;
+  return true;
+}
+
 std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
   const MarkerSpec& m = layout_.markers[i];
   Eigen::Vector3d head;
@@ -161,6 +170,8 @@ std::optional<Eigen::Vector3d> Tracker::PredictWorld(size_t i) const {
     // puts it at the layout's rest incisor.
     head = head_from_splint_ ? (*head_from_splint_ * m.rest_mm)
                              : Eigen::Vector3d(m.rest_mm + layout_.incisor_rest_head_mm);
+  } else if (tracks_[i].placed_mm) {
+    head = *tracks_[i].placed_mm;  // seen in one view only: on its ray at its predicted depth
   } else {
     head = m.rest_mm;
   }
@@ -227,7 +238,7 @@ void Tracker::RefineUnlocked(const cv::Mat& bgr,
     if (!views[v] || !light_[v]) continue;
     for (size_t i = 0; i < out.beads.size(); ++i) {
       BeadMeasurement& b = out.beads[i][v];
-      // Step 1's prior (a re-acquired marker without one is left as found).
+      // Its prior from step 1 or re-acquisition.
       if (!b.found() || b.used_brightness || out.flags[i].ambiguous[v] ||
           !out.flags[i].predicted[v] || tracks_[i].views[v].last_px ||
           priors[v][i].expected_radius_px <= 0)
@@ -314,6 +325,9 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         bead_options.search_radius_px = std::min(options_.reacquire_radius_px,
                                                  options_.bead.search_radius_px + vt.frames_missed);
       } else {
+        // A skin marker never seen nor placed (not labelled): searched for in re-acquisition,
+        // predicted from the markers around it as they are found in this frame (Reacquire).
+        if (Unplaced(i)) continue;
         if (!world) world = PredictWorld(i);
         const auto px = cameras_[static_cast<size_t>(v)].Project(*world);
         prior.radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
@@ -403,7 +417,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   // 2b. Re-acquisition with this frame's head pose: a marker not measured in a view is
   // searched for again at its 3D prediction through the head pose fitted to this frame's
   // references (and the jaw pose to its splint markers), not at its stale last sighting.
-  Reacquire(bgr, predicted, gates, out);
+  Reacquire(bgr, predicted, gates, priors, bead_opts, out);
 
   // 2c. A bead found by its outline alone (its track not locked on: the labelled frame, or
   // after a gap) is refined by its shading as a locked-on one is, once its view's lamp is
@@ -734,7 +748,10 @@ std::optional<std::vector<Eigen::Vector2d>> Tracker::SplintPattern(
 }
 
 void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
-                        std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const {
+                        std::array<std::vector<double>, 2>& gates,
+                        std::array<std::vector<BeadPrior>, 2>& priors,
+                        std::array<std::vector<BeadDetectorOptions>, 2>& bead_opts,
+                        TrackedFrame& out) const {
   const size_t n = out.beads.size();
   auto measured = [&](size_t i, size_t v) {
     return out.beads[i][v].found() && !out.flags[i].ambiguous[v];
@@ -759,17 +776,20 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
   }
   // Without this frame's jaw pose the splint markers are predicted where they were last seen;
   // a fast jaw movement takes them out of reach. They are the only beads of their colour:
-  // their pattern is searched for around that prediction, per view (SplintPattern).
+  // their pattern is searched for around that prediction, per view (SplintPattern). Before
+  // any jaw pose (the splint not labelled), around the rest pose.
   std::array<std::vector<std::optional<Eigen::Vector2d>>, 2> splint_at;  // by marker
   std::array<bool, 2> by_colour{false, false};
-  if (!g.jaw_valid && head_from_splint_) {
+  calib::Rigid3 jaw_then;  // the last jaw pose, or the rest pose (origin at the rest incisor)
+  jaw_then.translation = layout_.incisor_rest_head_mm;
+  if (head_from_splint_) jaw_then = *head_from_splint_;
+  if (!g.jaw_valid && !layout_.IndicesOf(MarkerKind::kSplint).empty()) {
     const std::vector<int> splint = layout_.IndicesOf(MarkerKind::kSplint);
     for (size_t v = 0; v < 2; ++v) {
       std::vector<Eigen::Vector2d> pattern;
       for (int i : splint) {
         const auto px = cameras_[v].Project(
-            g.world_from_head *
-            (*head_from_splint_ * layout_.markers[static_cast<size_t>(i)].rest_mm));
+            g.world_from_head * (jaw_then * layout_.markers[static_cast<size_t>(i)].rest_mm));
         if (!px) break;
         pattern.push_back(*px);
       }
@@ -797,7 +817,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (g.jaw_valid) {
         head = g.head_from_splint * m.rest_mm;
       } else if (by_colour[0] || by_colour[1]) {
-        head = *head_from_splint_ * m.rest_mm;  // the last jaw pose (placed by colour below)
+        head = jaw_then * m.rest_mm;  // the last jaw pose (placed by colour below)
       } else if (tracks_[i].head_mm) {
         head = *tracks_[i].head_mm;
       } else {
@@ -835,6 +855,8 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
         moved = shifted(*tracks_[i].placed_mm, tracks_[i].placed_anchors,
                         [&](size_t j) { return placed_now[j]; });
       head = moved ? *moved : tracks_[i].head_mm ? *tracks_[i].head_mm : *tracks_[i].placed_mm;
+    } else if (Unplaced(i)) {
+      continue;  // grown out from the markers found around it, below
     } else {
       head = m.rest_mm;
     }
@@ -847,10 +869,14 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       }
     }
   }
-  for (size_t i = 0; i < n; ++i) {
+  // Markers not measured yet in this pass that bound a search (besides those predicted
+  // before re-acquisition): the unplaced ones still to come, at their provisional prediction.
+  std::array<std::vector<char>, 2> bounding;
+  for (size_t v = 0; v < 2; ++v) bounding[v].assign(n, 0);
+  // Searches marker i in the views it is not measured in, at `world`; whether it was found.
+  auto search = [&](size_t i, const Eigen::Vector3d& world) {
     const MarkerSpec& m = layout_.markers[i];
-    if (!world_of[i]) continue;
-    const Eigen::Vector3d& world = *world_of[i];
+    bool found_any = false;
     for (size_t v = 0; v < 2; ++v) {
       if (measured(i, v) || out.flags[i].overlapping[v]) continue;
       const std::optional<Eigen::Vector2d>& px = px_of[v][i];
@@ -882,7 +908,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
             prior);
       }
       for (size_t j = 0; j < n; ++j) {
-        if (j == i || !out.flags[j].predicted[v]) continue;
+        if (j == i || !(out.flags[j].predicted[v] || bounding[v][j])) continue;
         if (by_pattern && layout_.markers[j].kind != MarkerKind::kSplint) continue;
         // Another marker not measured either is bounded by its prediction through this
         // frame's poses too (its stale one would keep two lost neighbours from each other).
@@ -916,6 +942,97 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       out.flags[i].ambiguous[v] = false;
       predicted[v][i] = *px;
       gates[v][i] = bead_options.search_radius_px;
+      priors[v][i] = prior;  // for its refinement by the lamps (RefineUnlocked)
+      bead_opts[v][i] = bead_options;
+      found_any = true;
+    }
+    return found_any;
+  };
+  std::vector<size_t> unplaced;
+  for (size_t i = 0; i < n; ++i) {
+    if (!world_of[i]) {
+      if (Unplaced(i)) unplaced.push_back(i);
+      continue;
+    }
+    search(i, *world_of[i]);
+  }
+  if (unplaced.empty()) return;
+
+  // The skin markers never placed (not labelled): grown out from what this frame has placed.
+  // The references do not move in the head frame and the skin placed in this frame has moved
+  // from its rest position by what it measures; an unplaced marker is predicted at its rest
+  // position moved as its nearest such anchors (at rest) have, weighted by the inverse square
+  // of their distance, and the marker nearest to an anchor is searched for first, so that the
+  // prediction follows the skin out from the references and the labelled beads to the chin
+  // (a jaw opened at the first frame moves a chin bead by more than the distance to its
+  // neighbour: at its rest position, the search would find the neighbour's bead).
+  std::vector<std::optional<Eigen::Vector3d>> anchor_mm(n);  // head frame, placed now
+  if (g.head_valid) {
+    for (size_t i = 0; i < n; ++i) {
+      const MarkerSpec& m = layout_.markers[i];
+      if (m.kind == MarkerKind::kReference) anchor_mm[i] = m.rest_mm;
+      if (m.kind == MarkerKind::kSkin && placed_now[i]) anchor_mm[i] = placed_now[i];
+    }
+  }
+  // The prediction of marker i in the head frame, and the distance (mm, at rest) to its
+  // nearest anchor (infinite without one: at rest).
+  auto grown = [&](size_t i, double& nearest) {
+    constexpr size_t kAnchors = 4;
+    const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
+    std::vector<std::pair<double, size_t>> by_distance;
+    for (size_t j = 0; j < n; ++j)
+      if (anchor_mm[j]) by_distance.emplace_back((layout_.markers[j].rest_mm - rest).norm(), j);
+    nearest = std::numeric_limits<double>::infinity();
+    if (by_distance.empty()) return rest;
+    const size_t k = std::min(kAnchors, by_distance.size());
+    std::partial_sort(by_distance.begin(), by_distance.begin() + static_cast<long>(k),
+                      by_distance.end());
+    nearest = by_distance[0].first;
+    Eigen::Vector3d shift = Eigen::Vector3d::Zero();
+    double weights = 0;
+    for (size_t a = 0; a < k; ++a) {
+      const auto [d, j] = by_distance[a];
+      const double w = 1.0 / std::max(d * d, 1e-6);
+      shift += w * (*anchor_mm[j] - layout_.markers[j].rest_mm);
+      weights += w;
+    }
+    return Eigen::Vector3d(rest + shift / weights);
+  };
+  while (!unplaced.empty()) {
+    // Every unplaced marker's provisional prediction (they bound each other's searches), and
+    // the one nearest to an anchor.
+    size_t best = 0;
+    double best_nearest = std::numeric_limits<double>::infinity();
+    for (size_t k = 0; k < unplaced.size(); ++k) {
+      const size_t i = unplaced[k];
+      double nearest = 0;
+      world_of[i] = g.world_from_head * grown(i, nearest);
+      for (size_t v = 0; v < 2; ++v) {
+        px_of[v][i] = cameras_[v].Project(*world_of[i]);
+        bounding[v][i] = px_of[v][i].has_value();
+      }
+      if (k == 0 || nearest < best_nearest) {
+        best = k;
+        best_nearest = nearest;
+      }
+    }
+    const size_t i = unplaced[best];
+    unplaced.erase(unplaced.begin() + static_cast<long>(best));
+    for (size_t v = 0; v < 2; ++v) bounding[v][i] = 0;
+    if (!search(i, *world_of[i]) || !g.head_valid) continue;
+    // Placed: triangulated if found in both views, else on its view's ray at the depth of
+    // its prediction.
+    const calib::Rigid3 head_from_world = g.world_from_head.Inverse();
+    if (measured(i, 0) && measured(i, 1)) {
+      const calib::Triangulation t =
+          calib::TriangulatePoint(cameras_, out.beads[i][0].centre_px, out.beads[i][1].centre_px,
+                                  options_.geometry.view_sigma_px);
+      if (t.valid) anchor_mm[i] = head_from_world * t.point_mm;
+    } else {
+      const size_t v = measured(i, 0) ? 0 : 1;
+      const std::optional<Eigen::Vector3d> w =
+          AtDepthOnRay(cameras_[v], out.beads[i][v].centre_px, *world_of[i]);
+      if (w) anchor_mm[i] = head_from_world * *w;
     }
   }
 }

@@ -34,6 +34,11 @@ struct TrackerOptions {
   /// in the view (nor falls below min_search_radius_px).
   double neighbour_fraction = 0.4;
   double min_search_radius_px = 1.5;
+  /// A skin marker not labelled (never seen nor placed) is searched for at its rest position
+  /// moved as the references and the skin beads found around it in this frame have moved,
+  /// nearest to them first (Tracker::Reacquire), rather than at its rest position with the
+  /// others: a few clicks (the references, the splint) then label a frame whose jaw is open.
+  bool grow_unlabelled = true;
   /// Two markers predicted closer than the sum of their beads' radii (plus this margin, px)
   /// in a view overlap there (seen edge-on, two beads at different depths): neither is
   /// measured in that view (the merged blob is neither bead's), both are flagged ambiguous.
@@ -167,6 +172,9 @@ class Tracker {
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
+  /// A skin marker never seen nor placed (not labelled): grown out from the markers found
+  /// around it (Reacquire), if TrackerOptions::grow_unlabelled.
+  bool Unplaced(size_t marker) const;
   /// Each skin marker's placement in the head frame of `g` (a valid head pose): triangulated
   /// if it is, else from its one measured view in `images` at its predicted depth.
   std::vector<std::optional<Eigen::Vector3d>> Placements(
@@ -181,8 +189,14 @@ class Tracker {
   /// motion (unambiguously; within 2 px or 0.15 of the pattern's size), in its order.
   std::optional<std::vector<Eigen::Vector2d>> SplintPattern(
       const cv::Mat& bgr, size_t v, const std::vector<Eigen::Vector2d>& pattern) const;
+  /// Measures the markers not measured in a view again at their prediction through this
+  /// frame's poses (the unplaced ones grown out from the others); a bead found sets its
+  /// marker's entries of `predicted`, `gates`, `priors` and `bead_opts`.
   void Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector2d>, 2>& predicted,
-                 std::array<std::vector<double>, 2>& gates, TrackedFrame& out) const;
+                 std::array<std::vector<double>, 2>& gates,
+                 std::array<std::vector<BeadPrior>, 2>& priors,
+                 std::array<std::vector<BeadDetectorOptions>, 2>& bead_opts,
+                 TrackedFrame& out) const;
   /// Each view's lamp not yet known, estimated from this frame's triangulated white beads;
   /// per view, whether it was found now.
   std::array<bool, 2> EstimateLamps(const cv::Mat& bgr, const std::vector<MarkerImages>& images,

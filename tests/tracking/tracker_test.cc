@@ -403,6 +403,106 @@ TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
   EXPECT_LE(all, 0.05);
 }
 
+struct FastestTakes {
+  int takes = 0, checked = 0, swaps = 0, jaw_frames = 0, frames = 0;
+  int points = 0, points_off = 0;  // 3D marker points in the head frame; more than 3 mm off
+  double worst = 0, incisor_ss = 0, incisor_worst = 0, head_ss = 0;
+  std::string worst_at;
+};
+
+// The six fastest takes of the corpus (seeds as in the corpus scratch runs), tracked with the
+// lamps from their first frame's clicks: on every marker visible there, or on the three
+// references only.
+FastestTakes TrackTheFastestTakes(bool references_only) {
+  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
+  const TrackingLayout layout =
+      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
+  const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
+  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
+  constexpr size_t kFrames = 16;
+  FastestTakes r;
+  for (size_t index = 0; index < corpus.size(); ++index) {
+    const std::string& item = corpus[index].id;
+    if (std::find(items.begin(), items.end(), item) == items.end()) continue;
+    ++r.takes;
+    // The seeds of the corpus scratch runs (take index + 1000), in which item a swapped.
+    synth::SceneOptions so;
+    so.seed = 1000 + index;
+    const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
+    const auto session = synth::GenerateSession({item}, kFrames, 1000 + index);
+    TrackerOptions options;
+    options.estimate_light = true;
+    Tracker tracker(calib::ViewCamerasOf(scene.rig()),
+                    {testing::RegionRect(scene.rig(), calib::View::kFront),
+                     testing::RegionRect(scene.rig(), calib::View::kProfile)},
+                    layout, synth::DefaultWorldFromHead(), options);
+    std::vector<MarkerImages> clicks =
+        testing::ClicksFromTruth(layout, scene.Truth(0, session[0]), /*round_to_pixel=*/true);
+    if (references_only)
+      for (size_t i = 0; i < layout.markers.size(); ++i)
+        if (layout.markers[i].kind != MarkerKind::kReference) clicks[i] = MarkerImages{};
+    tracker.SetInitialImages(clicks);
+    cv::Mat bgr;
+    int take_checked = 0, take_swaps = 0;
+    for (size_t f = 0; f < session.size(); ++f) {
+      const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+      const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
+      ++r.frames;
+      std::map<std::string, const synth::PointTruth*> by_name;
+      for (const auto& p : truth.points) by_name[p.name] = &p;
+      // The jaw opens fastest here (the splint moves more than max_step_mm in a frame).
+      if (out.geometry.jaw_valid) {
+        ++r.jaw_frames;
+        const double e = (out.geometry.incisor_head_mm - by_name.at("incisor")->head_mm).norm();
+        r.incisor_ss += e * e;
+        r.incisor_worst = std::max(r.incisor_worst, e);
+      }
+      for (size_t i = 0; i < layout.markers.size(); ++i) {
+        const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
+        for (size_t v = 0; v < 2; ++v) {
+          const BeadMeasurement& b = out.beads[i][v];
+          if (!b.found() || out.flags[i].ambiguous[v] || out.flags[i].inconsistent) continue;
+          const double e = (b.centre_px - p.image_px[static_cast<int>(v)]).norm();
+          ++take_checked;
+          if (e > r.worst) {
+            r.worst = e;
+            r.worst_at =
+                item + " frame " + std::to_string(f) + " " + p.name + " view " + std::to_string(v);
+          }
+          if (e > 3.0) {
+            ++take_swaps;
+            std::printf("  on another bead: take %s frame %zu %s view %zu, %.2f px off\n",
+                        item.c_str(), f, p.name.c_str(), v, e);
+          }
+        }
+        const MarkerPoint& m = out.geometry.markers[i];
+        if (!out.geometry.head_valid || !m.valid || out.flags[i].inconsistent) continue;
+        const double e = (m.head_mm - p.head_mm).norm();
+        ++r.points;
+        if (e > 3.0) {
+          ++r.points_off;
+        } else {
+          r.head_ss += e * e;
+        }
+      }
+    }
+    std::printf("take %s: %d measures, %d more than 3 px off\n", item.c_str(), take_checked,
+                take_swaps);
+    // Not a vacuous pass: most of the ~64 images a frame are measured.
+    EXPECT_GT(take_checked, 50 * static_cast<int>(kFrames)) << item;
+    r.checked += take_checked;
+    r.swaps += take_swaps;
+  }
+  std::printf("%d takes, %d single-view measures: %d more than 3 px off; worst %.2f px (%s)\n",
+              r.takes, r.checked, r.swaps, r.worst, r.worst_at.c_str());
+  std::printf("jaw pose in %d of %d frames, incisor RMS %.3f mm, worst %.3f mm\n", r.jaw_frames,
+              r.frames, std::sqrt(r.incisor_ss / std::max(1, r.jaw_frames)), r.incisor_worst);
+  std::printf("%d marker points in the head frame, %d more than 3 mm off, the others %.4f mm RMS\n",
+              r.points, r.points_off, std::sqrt(r.head_ss / std::max(1, r.points - r.points_off)));
+  EXPECT_EQ(r.takes, static_cast<int>(items.size()));
+  return r;
+}
+
 // No identity swap in a single view (issue 5): the fastest jaw movements of the reference
 // corpus (16 frames a take, the jaw's chin beads moving up to ~20 px a frame), tracked with the
 // lamps as the session pipeline does, from each take's first-frame clicks. Each view's found,
@@ -413,75 +513,39 @@ TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
 // sighting, item a's skin02 and skin07 took their neighbours' beads in the front view at the
 // jaw's first frames and kept them (28 such measures in that take).
 TEST(Tracker, NoSingleViewSwapAndTheJawInEveryFrameOfTheFastestCorpusTakes) {
-  const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
-  const TrackingLayout layout =
-      TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
-  const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
-  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
-  constexpr size_t kFrames = 16;
-  int checked = 0, swaps = 0, takes = 0, jaw_frames = 0;
-  double worst = 0, incisor_ss = 0, incisor_worst = 0;
-  std::string worst_at;
-  for (size_t index = 0; index < corpus.size(); ++index) {
-    const std::string& item = corpus[index].id;
-    if (std::find(items.begin(), items.end(), item) == items.end()) continue;
-    ++takes;
-    // The seeds of the corpus scratch runs (take index + 1000), in which item a swapped.
-    synth::SceneOptions so;
-    so.seed = 1000 + index;
-    const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
-    const auto session = synth::GenerateSession({item}, kFrames, 1000 + index);
-    TrackerOptions options;
-    options.estimate_light = true;
-    Tracker tracker = LabelledTracker(scene, layout, session[0], options);
-    cv::Mat bgr;
-    int take_checked = 0, take_swaps = 0;
-    for (size_t f = 0; f < session.size(); ++f) {
-      const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
-      const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
-      std::map<std::string, const synth::PointTruth*> by_name;
-      for (const auto& p : truth.points) by_name[p.name] = &p;
-      // The jaw opens fastest here (the splint moves more than max_step_mm in a frame).
-      if (out.geometry.jaw_valid) {
-        ++jaw_frames;
-        const double e = (out.geometry.incisor_head_mm - by_name.at("incisor")->head_mm).norm();
-        incisor_ss += e * e;
-        incisor_worst = std::max(incisor_worst, e);
-      }
-      for (size_t i = 0; i < layout.markers.size(); ++i)
-        for (size_t v = 0; v < 2; ++v) {
-          const BeadMeasurement& b = out.beads[i][v];
-          if (!b.found() || out.flags[i].ambiguous[v] || out.flags[i].inconsistent) continue;
-          const synth::PointTruth& p = *by_name.at(layout.markers[i].name);
-          const double e = (b.centre_px - p.image_px[static_cast<int>(v)]).norm();
-          ++take_checked;
-          if (e > worst) {
-            worst = e;
-            worst_at =
-                item + " frame " + std::to_string(f) + " " + p.name + " view " + std::to_string(v);
-          }
-          if (e > 3.0) {
-            ++take_swaps;
-            std::printf("  on another bead: take %s frame %zu %s view %zu, %.2f px off\n",
-                        item.c_str(), f, p.name.c_str(), v, e);
-          }
-        }
-    }
-    std::printf("take %s: %d measures, %d more than 3 px off\n", item.c_str(), take_checked,
-                take_swaps);
-    // Not a vacuous pass: most of the ~64 images a frame are measured.
-    EXPECT_GT(take_checked, 50 * static_cast<int>(kFrames)) << item;
-    checked += take_checked;
-    swaps += take_swaps;
-  }
-  std::printf("%d takes, %d single-view measures: %d more than 3 px off; worst %.2f px (%s)\n",
-              takes, checked, swaps, worst, worst_at.c_str());
-  std::printf("jaw pose in %d of %zu frames, incisor RMS %.3f mm, worst %.3f mm\n", jaw_frames,
-              takes * kFrames, std::sqrt(incisor_ss / std::max(1, jaw_frames)), incisor_worst);
-  EXPECT_EQ(takes, static_cast<int>(items.size()));
-  EXPECT_EQ(swaps, 0);
-  EXPECT_EQ(jaw_frames, static_cast<int>(takes * kFrames));
-  EXPECT_LE(incisor_worst, 0.3);
+  const FastestTakes r = TrackTheFastestTakes(/*references_only=*/false);
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_EQ(r.points_off, 0);
+  EXPECT_EQ(r.jaw_frames, r.frames);
+  EXPECT_LE(r.incisor_worst, 0.3);
+}
+
+// A few clicks label a frame (issue 5): the same takes with only the three references clicked
+// in the first frame (six clicks a take). The other markers, the splint's too, are found from
+// them: each skin marker not labelled at its rest position moved as the references and the
+// skin beads found around it have moved, nearest to them first (TrackerOptions::
+// grow_unlabelled), the splint by its colour's pattern around its rest pose. These takes open
+// the jaw from their first frame: predicted at their rest positions, as before, the chin's
+// markers took their neighbours' beads (678 single-view measures more than 3 px off and jaw
+// poses in 49 of 544 frames over the 34 corpus takes; now none off and 544).
+TEST(Tracker, TheReferencesClicksAloneLabelTheFastestCorpusTakes) {
+  const FastestTakes r = TrackTheFastestTakes(/*references_only=*/true);
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_EQ(r.points_off, 0);
+  EXPECT_EQ(r.jaw_frames, r.frames);
+  EXPECT_LE(r.incisor_worst, 0.3);
+  // Nearly as much measured as from every marker's clicks, and as accurately in 3D.
+  const FastestTakes every = TrackTheFastestTakes(/*references_only=*/false);
+  const double rms = std::sqrt(r.head_ss / std::max(1, r.points - r.points_off));
+  const double every_rms = std::sqrt(every.head_ss / std::max(1, every.points - every.points_off));
+  std::printf(
+      "references' clicks against every marker's: %d / %d marker points (%.3f), %d / %d "
+      "single-view measures, %.4f / %.4f mm RMS\n",
+      r.points, every.points, static_cast<double>(r.points) / every.points, r.checked,
+      every.checked, rms, every_rms);
+  EXPECT_GE(r.points, 0.9 * every.points);
+  EXPECT_GE(r.checked, 0.9 * every.checked);
+  EXPECT_LE(rms, 1.1 * every_rms);
 }
 
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
