@@ -7,7 +7,6 @@
 
 #include <nlohmann/json.hpp>
 
-#include "calib/rig_io.h"
 #include "capture/recording.h"
 #include "cli/commands.h"
 #include "formats/csv.h"
@@ -15,6 +14,7 @@
 #include "pipeline/assemble.h"
 #include "pipeline/export.h"
 #include "pipeline/process.h"
+#include "pipeline/station.h"
 #include "session/store.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -186,6 +186,10 @@ void RegisterSessionCommands(CLI::App& app) {
       j["items_with_representative"] = count("SELECT COUNT(*) FROM representative_frames");
       j["calibrations"] = count("SELECT COUNT(*) FROM calibrations");
       j["models"] = count("SELECT COUNT(*) FROM models");
+      nlohmann::json kinds = nlohmann::json::array();
+      for (const char* k : {"rig", "bead_layout", "incisor_predictor", "calibration_sequence"})
+        if (s->StationFile(k)) kinds.push_back(k);
+      j["station_files"] = kinds;
       // Takes whose video changed or vanished since they were added.
       nlohmann::json changed = nlohmann::json::array();
       for (const auto& t : s->Takes()) {
@@ -203,6 +207,9 @@ void RegisterSessionCommands(CLI::App& app) {
       for (const char* k : {"corpus_items", "takes", "frames", "tracked_frames", "accepted_frames", "rejected_frames",
                             "corrections", "items_with_representative", "calibrations", "models"})
         std::printf("%-26s %lld\n", k, j[k].get<long long>());
+      std::string files;
+      for (const auto& k : kinds) files += " " + k.get<std::string>();
+      std::printf("%-26s%s\n", "station_files", files.empty() ? " none" : files.c_str());
       for (const auto& c2 : changed)
         std::printf("take %lld: video %s is %s\n", c2["take"].get<long long>(), c2["video"].get<std::string>().c_str(),
                     c2["problem"].get<std::string>().c_str());
@@ -212,20 +219,28 @@ void RegisterSessionCommands(CLI::App& app) {
     auto db = std::make_shared<std::string>();
     auto rig = std::make_shared<std::string>();
     auto beads = std::make_shared<std::string>();
-    CLI::App* c = cmd->add_subcommand("set-station", "Store the station files: rig (view regions) and bead layout");
+    auto predictor = std::make_shared<std::string>();
+    CLI::App* c = cmd->add_subcommand("set-station", "Store the station files: rig (view regions), bead layout, incisor predictor");
     c->add_option("--db", *db, "Session database")->required();
     c->add_option("--rig", *rig, "Rig file (JSON, docs/calibration.md)")->check(CLI::ExistingFile);
     c->add_option("--beads", *beads, "Bead-layout file (JSON, docs/geometry.md)")->check(CLI::ExistingFile);
-    c->callback([db, rig, beads] {
-      if (rig->empty() && beads->empty()) throw InputError("session set-station: give --rig, --beads or both");
-      const std::string rig_text = rig->empty() ? "" : ReadFile(*rig), beads_text = beads->empty() ? "" : ReadFile(*beads);
-      if (!rig->empty()) calib::ParseRig(rig_text, *rig);  // refuse a bad file before storing it
+    c->add_option("--incisor-predictor", *predictor,
+                  "Group predictor file (JSON, `artiface model predict-group --from skin --to incisor --out P.json` on a "
+                  "session recorded with the splint): `session process` then predicts the incisor, JawHei and JawAdv from "
+                  "the skin beads in frames without the splint's jaw pose (quality incisor_source: predicted). Checked "
+                  "against the bead layout (given, else the session's); takes tracked already keep their results")
+        ->check(CLI::ExistingFile);
+    c->callback([db, rig, beads, predictor] {
+      if (rig->empty() && beads->empty() && predictor->empty())
+        throw InputError("session set-station: give --rig, --beads, --incisor-predictor or several");
+      pipeline::StationFileUpdate u;
+      if (!rig->empty()) u.rig = *rig;
+      if (!beads->empty()) u.bead_layout = *beads;
+      if (!predictor->empty()) u.incisor_predictor = *predictor;
       auto s = OpenExisting(*db);
-      session::Transaction t(s->db());
-      if (!rig->empty()) s->PutStationFile("rig", rig_text);
-      if (!beads->empty()) s->PutStationFile("bead_layout", beads_text);
-      t.Commit();
-      std::printf("stored%s%s in %s\n", rig->empty() ? "" : " rig", beads->empty() ? "" : " bead_layout", db->c_str());
+      std::string kinds;
+      for (const std::string& k : pipeline::SetStationFiles(*s, *db, u)) kinds += " " + k;
+      std::printf("stored%s in %s\n", kinds.c_str(), db->c_str());
     });
   }
   {

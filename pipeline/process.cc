@@ -21,6 +21,7 @@
 #include "formats/recipe_io.h"
 #include "model/linear_model.h"
 #include "pipeline/assemble.h"
+#include "pipeline/station.h"
 #include "pipeline/track_take_adapter.h"
 #include "report/tables.h"
 #include "session/store.h"
@@ -88,6 +89,11 @@ void CheckInputs(SessionStore& s, const std::string& db_path) {
     if (!s.StationFile(kind))
       throw InputError(db_path + ": the session has no station file '" + kind +
                        "' (add it with `artiface session set-station`)");
+  // The incisor predictor, if the station has one, bound to the bead layout it will be used
+  // with, before any work.
+  if (const auto predictor = s.StationFile("incisor_predictor"))
+    CheckIncisorPredictor(*predictor, db_path + ": station file 'incisor_predictor'",
+                          *s.StationFile("bead_layout"), db_path + ": station file 'bead_layout'");
   if (!s.StepDone("calibrate") && !s.StationFile("calibration_sequence") && !s.CurrentCalibration())
     throw InputError(db_path +
                      ": the session has neither a calibration nor a calibration sequence "
@@ -210,10 +216,12 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
   }
   std::vector<TakeTrackingInput> inputs;
   const std::string cal = *s.CurrentCalibration(), rig = *s.StationFile("rig"),
-                    beads = *s.StationFile("bead_layout");
+                    beads = *s.StationFile("bead_layout"),
+                    predictor = s.StationFile("incisor_predictor").value_or("");
   int total_frames = 0;
   auto input_of = [&](const session::Take& t) {
-    return TakeTrackingInput{t.video_path, cal, rig, beads, s.TakeLabels(t.id), TakeName(s, t), {}};
+    return TakeTrackingInput{t.video_path,   cal, rig,      beads, s.TakeLabels(t.id),
+                             TakeName(s, t), {},  predictor};
   };
   for (const session::Take& t : todo) {
     inputs.push_back(input_of(t));
@@ -323,6 +331,7 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
   for (const auto& sm : sums) {
     rep.frames_with_head += sm.head_frames;
     rep.frames_with_jaw += sm.jaw_frames;
+    rep.frames_with_predicted_incisor += sm.predicted_incisor_frames;
     rep.frames_with_lips += sm.lip_frames;
     rep.seconds_decoding += sm.seconds_decoding;
     rep.seconds_tracking += sm.seconds_tracking;
@@ -330,11 +339,14 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
   }
   rep.takes_tracked = takes_done;
   rep.frames_tracked = frames_done;
-  rep.done.push_back("track: " + std::to_string(takes_done) + " takes, " +
-                     std::to_string(frames_done) + " frames on " + std::to_string(jobs) +
-                     " threads; head frame in " + std::to_string(rep.frames_with_head) +
-                     ", jaw in " + std::to_string(rep.frames_with_jaw) + ", lips in " +
-                     std::to_string(rep.frames_with_lips) + " frames" + lamps_from);
+  rep.done.push_back(
+      "track: " + std::to_string(takes_done) + " takes, " + std::to_string(frames_done) +
+      " frames on " + std::to_string(jobs) + " threads; head frame in " +
+      std::to_string(rep.frames_with_head) + ", jaw in " + std::to_string(rep.frames_with_jaw) +
+      (predictor.empty() ? std::string()
+                         : " (the incisor predicted from the skin in " +
+                               std::to_string(rep.frames_with_predicted_incisor) + " more)") +
+      ", lips in " + std::to_string(rep.frames_with_lips) + " frames" + lamps_from);
 }
 
 // Which columns of the table have no value at all.

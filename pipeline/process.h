@@ -37,6 +37,9 @@ struct ProcessReport {
   int takes_tracked = 0;             ///< in this call
   int frames_tracked = 0;            ///< in this call
   int frames_with_head = 0, frames_with_jaw = 0, frames_with_lips = 0;  ///< in this call
+  /// In this call: frames without the splint's jaw pose whose incisor, JawHei and JawAdv the
+  /// station's incisor predictor gave (station file "incisor_predictor").
+  int frames_with_predicted_incisor = 0;
   double seconds_decoding = 0, seconds_tracking = 0;                    ///< summed over the workers
   /// Summed over the workers: time waiting for a decoded frame (TakeTrackingSummary).
   double seconds_waiting = 0;
@@ -47,7 +50,8 @@ struct ProcessReport {
 
 /// Processes the session database `db_path`. Throws InputError with a message naming the
 /// file, take or frame for: a missing database, a corrupt one (it is not modified), a
-/// missing station file or calibration, a take whose video is missing or changed since it
+/// missing station file or calibration, an incisor predictor that does not bind to the bead
+/// layout (before any work), a take whose video is missing or changed since it
 /// was added, a take with no labelling, a full disk (what was committed stays; the file
 /// stays readable), and Cancelled if `job` is cancelled.
 ProcessReport ProcessSession(const std::string& db_path, const ProcessOptions& options,

@@ -59,6 +59,14 @@ SyntheticStudy WriteSyntheticStudy(const SyntheticStudyOptions& o) {
     spec.items = {st.items[i]};
     spec.frames_per_item = o.frames_per_item;
     spec.seed = o.seed * 1000 + i;
+    for (const SyntheticStudyOptions::LostMarker& l : o.lost_markers) {
+      if (l.item != st.items[i]) continue;
+      synth::Occlusion occ;
+      occ.marker = l.marker;
+      occ.first_frame = occ.last_frame = l.from_frame;
+      occ.lost = true;
+      spec.scene.occlusions.push_back(occ);
+    }
     synth::WriteSyntheticSession(spec);
     st.take_dirs.push_back(spec.out_dir);
   }

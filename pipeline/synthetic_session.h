@@ -23,6 +23,14 @@ struct SyntheticStudyOptions {
   int calibration_frames = 10;
   std::uint64_t seed = 1;
   std::function<void(const std::string& what, int done, int total)> progress;
+  /// Markers that fall off during an item's take (synth::Occlusion with `lost`): from
+  /// `from_frame` on, the bead is not drawn; lost from frame 0, it is not in the labelling
+  /// either. E.g. the splint markers, for a take recorded without the splint.
+  struct LostMarker {
+    std::string item, marker;
+    int from_frame = 0;
+  };
+  std::vector<LostMarker> lost_markers;
 };
 
 struct SyntheticStudy {

@@ -12,9 +12,12 @@
 #include "calib/rig_io.h"
 #include "capture/frame_prefetcher.h"
 #include "capture/recording.h"
+#include "formats/model_io.h"
 #include "tracking/geometry.h"
+#include "tracking/incisor_prediction.h"
 #include "tracking/layout.h"
 #include "tracking/lips.h"
+#include "tracking/track_take.h"
 #include "tracking/tracker.h"
 #include "util/error.h"
 
@@ -45,6 +48,7 @@ struct TakeSetup {
   std::array<cv::Rect, 2> regions;
   std::vector<tracking::MarkerImages> clicks;
   calib::Rigid3 start;
+  std::optional<tracking::IncisorPredictor> incisor_predictor;
 };
 
 TakeSetup PrepareTake(const TakeTrackingInput& in) {
@@ -53,6 +57,13 @@ TakeSetup PrepareTake(const TakeTrackingInput& in) {
   const calib::RigFile rig = calib::ParseRig(in.rig_json, in.name + ": station file 'rig'");
   t.layout = tracking::TrackingLayoutFromJson(in.bead_layout_json,
                                               in.name + ": station file 'bead_layout'");
+  if (!in.incisor_predictor_json.empty()) {
+    const std::string source = in.name + ": station file 'incisor_predictor'";
+    const formats::GroupPredictorFile file =
+        formats::ParseGroupPredictorFile(in.incisor_predictor_json, source);
+    t.incisor_predictor =
+        tracking::BindIncisorPredictor(file.predictor, file.point_names, t.layout, source);
+  }
   for (int v = 0; v < 2; ++v) {
     const calib::ViewRegion& r =
         rig.rig.Region(v == 0 ? calib::View::kFront : calib::View::kProfile);
@@ -187,6 +198,7 @@ TakeTrackingSummary TrackTakeFrames(
     const tracking::FrameGeometry& g = tf.geometry;
     bool marker_missing = false;
     nlohmann::json missing = nlohmann::json::array();
+    std::string incisor_source;  // "splint", "predicted" or "" (IncisorSourceName's names)
     if (g.head_valid) {
       ++sum.head_frames;
       for (size_t p = 0; p < out_layout.points.size(); ++p) {
@@ -202,9 +214,19 @@ TakeTrackingSummary TrackTakeFrames(
       }
       if (g.jaw_valid && std::isfinite(g.jaw_hei_mm)) {
         ++sum.jaw_frames;
+        incisor_source = "splint";
         for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = g.incisor_head_mm[k];
         r.measures[0] = g.jaw_hei_mm;
         r.measures[1] = g.jaw_adv_mm;
+      } else if (tracking::FrameRecord rec = tracking::MakeFrameRecord(tf);
+                 setup.incisor_predictor &&
+                 tracking::FillPredictedIncisor(*setup.incisor_predictor, rec)) {
+        // No jaw pose (no splint, or the splint lost): the incisor from the skin beads.
+        ++sum.predicted_incisor_frames;
+        incisor_source = "predicted";
+        for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = rec.incisor_head_mm[k];
+        r.measures[0] = rec.jaw_hei_mm;
+        r.measures[1] = rec.jaw_adv_mm;
       } else {
         marker_missing = true;
         missing.push_back("incisor");
@@ -262,6 +284,7 @@ TakeTrackingSummary TrackTakeFrames(
                          {"jaw_fit_rms_mm", num(q.jaw_fit_rms_mm)},
                          {"head_valid", q.head_valid},
                          {"jaw_valid", q.jaw_valid},
+                         {"incisor_source", incisor_source},
                          {"cold", q.cold},
                          {"lips", lips_state},
                          {"lips_inner_depth", lips_inner_depth},

@@ -2,7 +2,10 @@
 // session's calibration, rig, bead layout and the take's initial labelling into per-frame
 // results in the session's result layout. Everything the tracking does not deliver yet is
 // stored as missing (NaN) and flagged, never filled in. Markers come from tracking::Tracker,
-// the lips from tracking::MeasureLips on every frame with a head frame.
+// the lips from tracking::MeasureLips on every frame with a head frame. The one value that is
+// not measured: with the station's incisor predictor, the incisor (JawHei, JawAdv) of a frame
+// without the splint's pose is predicted from the skin beads, and its quality record's
+// `incisor_source` says so.
 #pragma once
 
 #include <array>
@@ -41,13 +44,19 @@ struct TakeTrackingInput {
   /// Each view's lamp direction (its camera frame), if known for the session
   /// (EstimateSessionLamps): the take's tracker uses it instead of estimating its own.
   std::array<std::optional<Eigen::Vector3d>, 2> lamps;
+  /// Station file "incisor_predictor" (a group predictor, skin beads -> incisor); empty: the
+  /// incisor only where the splint gives it. Frames with a head frame but no jaw pose and
+  /// every input bead measured get the predicted incisor, JawHei and JawAdv
+  /// (tracking::FillPredictedIncisor, as `artiface track --incisor-predictor`).
+  std::string incisor_predictor_json;
 };
 
 /// What the tracking of a take gave, over all its frames.
 struct TakeTrackingSummary {
   int frames = 0;
   int head_frames = 0;  ///< frames with a head frame (points and jaw measured)
-  int jaw_frames = 0;   ///< frames with JawHei and JawAdv
+  int jaw_frames = 0;   ///< frames with JawHei and JawAdv from the splint
+  int predicted_incisor_frames = 0;  ///< frames with them predicted from the skin instead
   int lip_frames = 0;   ///< frames with the lips measured
   /// Wall-clock seconds, summed over the frames. The decoding runs on a thread of its own,
   /// a few frames ahead of the tracking (capture/frame_prefetcher.h), so the two overlap:
@@ -61,8 +70,9 @@ struct TakeTrackingSummary {
 /// `batch_frames` consecutive results (and the last, shorter batch) to `sink`, from the
 /// calling thread. The frames are decoded ahead on a thread of their own while the calling
 /// thread tracks. Throws InputError naming the file or the frame on bad input (a video
-/// that cannot be decoded, a labelling that names an unknown marker, a calibration or rig
-/// that does not parse), Cancelled at a check point between frames.
+/// that cannot be decoded, a labelling that names an unknown marker, a calibration, rig or
+/// incisor predictor that does not parse or does not bind to the bead layout), Cancelled at a
+/// check point between frames.
 TakeTrackingSummary TrackTake(
     const TakeTrackingInput& input, int batch_frames,
     const std::function<void(std::vector<session::FrameResult>&&, bool last)>& sink,

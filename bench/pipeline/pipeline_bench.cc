@@ -108,6 +108,7 @@ const TakeTrackingInput& OverlapTake() {
                                *s.StationFile("bead_layout"),
                                s.TakeLabels(t.id),
                                "take " + std::to_string(t.id),
+                               {},
                                {}};
     };
     // As `session process` does: the lamps once, from the session's first take.

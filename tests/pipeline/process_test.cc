@@ -2,7 +2,8 @@
 // re-runs, a process killed with SIGKILL and resumed (compared row by row with an
 // uninterrupted run), a reader during the writes, and the errors: missing video, changed
 // video, corrupt database, full disk. The adapter's decoding ahead against decoding in turn,
-// and a corrupt frame. Exports on :memory:.
+// and a corrupt frame. The incisor predicted from the skin where the splint is not seen, and a
+// predictor that does not fit the bead layout refused. Exports on :memory:.
 #include "pipeline/process.h"
 
 #include <algorithm>
@@ -19,18 +20,22 @@
 #include <unistd.h>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "capture/recording.h"
 #include "formats/csv.h"
 #include "formats/model_io.h"
 #include "formats/recipe_io.h"
+#include "model/group_predictor.h"
 #include "model/linear_model.h"
 #include "pipeline/assemble.h"
 #include "pipeline/export.h"
+#include "pipeline/station.h"
 #include "pipeline/synthetic_session.h"
 #include "pipeline/track_take_adapter.h"
 #include "report/tables.h"
 #include "session/store.h"
+#include "synth/articulation.h"
 #include "synth/ground_truth.h"
 #include "util/atomic_file.h"
 #include "util/error.h"
@@ -393,6 +398,7 @@ TEST_F(PipelineTest, TrackTakeDecodingAheadMatchesSequentialAndFailsAtACorruptFr
                        *s.StationFile("bead_layout"),
                        s.TakeLabels(take.id),
                        "take " + std::to_string(take.id),
+                       {},
                        {}};
   using Results = std::vector<session::FrameResult>;
   const auto into = [](Results& out) {
@@ -614,6 +620,271 @@ TEST(Export, TrcAndMarkersCsvOnAMemoryDatabase) {
   EXPECT_NE(csv.find("\n1,apa,1,1,0.016667,1,1.0000,2.0000,3.0000,,,,0.5000\n"), std::string::npos)
       << csv;
   EXPECT_NE(FormatSessionReport(s).find("<h1>Session report</h1>"), std::string::npos);
+}
+
+// The quality record's `incisor_source` of a stored result ("?" if it has none).
+std::string IncisorSourceOf(const session::FrameResult& r) {
+  const nlohmann::json j = nlohmann::json::parse(r.quality_json);
+  return j.value("incisor_source", std::string("?"));
+}
+
+// The researcher's way without the splint: a session recorded with the splint is processed,
+// a predictor (skin beads -> incisor) is fitted on its frames with the splint's incisor, and a
+// later session whose takes lack the splint's markers (all of a take, or from its 7th frame
+// on; the synthetic markers fall off, synth::Occlusion `lost`) is processed with it as its
+// station file: the frames without the splint's jaw pose get the incisor, JawHei and JawAdv
+// from the skin, `incisor_source` predicted; the frames with the splint keep its measure.
+TEST_F(PipelineTest, PredictsTheIncisorFromTheSkinWhereTheSplintIsNotSeen) {
+  // (1) The splint session: the suite's study (a i u, seed 3), processed.
+  const fs::path splint_db = CopyDb("incisor-splint-session");
+  ProcessSession(splint_db.string(), Opts(2, 4, 5));
+  model::Observations table;
+  {
+    session::SessionStore s(splint_db.string());
+    const ResultLayout layout = GetResultLayout(s);
+    table.source_name = "splint session";
+    table.dim = 3;
+    table.point_names = layout.points;
+    std::vector<std::vector<double>> rows;
+    for (const auto& t : s.Takes())
+      for (const auto& r : s.Results(t.id))
+        if (IncisorSourceOf(r) == "splint") {
+          rows.push_back(r.points);
+          table.ids.push_back("take" + std::to_string(t.id) + "-" + std::to_string(r.frame_index));
+        }
+    ASSERT_GE(rows.size(), 30u);  // of 36 frames
+    table.coords.resize(static_cast<Eigen::Index>(rows.size()), 3 * table.num_points());
+    for (size_t i = 0; i < rows.size(); ++i)
+      for (size_t c = 0; c < rows[i].size(); ++c)
+        table.coords(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(c)) = rows[i][c];
+    table.measures.resize(table.coords.rows(), 0);
+  }
+  // Its inputs: the skin beads measured in 90 % of those frames (a predictor needing a bead the
+  // tracking does not measure would predict no frame; docs/tracking.md).
+  std::vector<int> inputs;
+  for (int p = 0; p < table.num_points(); ++p) {
+    if (table.point_names[static_cast<size_t>(p)].rfind("skin", 0) != 0) continue;
+    const Eigen::Index measured = table.coords.col(3 * p).array().isFinite().count();
+    if (measured * 10 >= table.coords.rows() * 9) inputs.push_back(p);
+  }
+  ASSERT_GE(inputs.size(), 10u);
+  const model::GroupPredictor fitted =
+      model::FitGroupPredictor(table, inputs, {0}, "skin", "incisor");
+  std::printf(
+      "predictor on the splint session: %zu skin beads, %d rows (%d dropped), lambda %.3g, "
+      "nested leave-one-out RMS %.3f mm per coordinate (predicting the mean %.3f)\n",
+      inputs.size(), fitted.observations, fitted.dropped, fitted.lambda, fitted.nested_loo_rms,
+      fitted.baseline_rms);
+  const fs::path dir = Scratch("incisor-predicted");
+  const fs::path predictor = dir / "P.json";
+  WriteFileAtomically(predictor, formats::FormatGroupPredictor(fitted, table.point_names));
+
+  // (2) The session without the splint: other takes of the same items (seed 7); "a" keeps the
+  // splint, "i" has none, "u" loses it at frame 6. (The synthetic splint's bars stay drawn.)
+  SyntheticStudyOptions o;
+  o.dir = dir / "study";
+  o.items = {"a", "i", "u"};
+  o.frames_per_item = 12;
+  o.calibration_frames = 6;
+  o.seed = 7;
+  constexpr int kUFrom = 6;
+  for (const auto& m : synth::DefaultBeadLayout().splint) {
+    o.lost_markers.push_back({"i", m.name, 0});
+    o.lost_markers.push_back({"u", m.name, kUFrom});
+  }
+  const SyntheticStudy st = WriteSyntheticStudy(o);
+  {
+    session::SessionStore s(st.db.string());
+    StationFileUpdate u;
+    u.incisor_predictor = predictor;
+    const std::vector<std::string> kinds = SetStationFiles(s, st.db.string(), u);
+    ASSERT_EQ(kinds.size(), 1u);
+    EXPECT_EQ(kinds[0], "incisor_predictor");
+  }
+  // A copy to be cancelled mid-tracking and resumed below.
+  const fs::path resumed_db = dir / "resumed.db";
+  fs::copy_file(st.db, resumed_db);
+  const ProcessReport rep = ProcessSession(st.db.string(), Opts(2, 4, 5));
+  for (const auto& d : rep.done) std::printf("%s\n", d.c_str());
+  EXPECT_EQ(rep.frames_tracked, 36);
+  EXPECT_GT(rep.frames_with_predicted_incisor, 0);
+
+  session::SessionStore s(st.db.string());
+  int splint = 0, predicted = 0, none = 0, splint_where_lost = 0;
+  int with_splint_frames = 0;  // frames whose splint markers are there
+  double ss = 0, worst = 0;
+  std::map<std::string, int> predicted_in;
+  for (size_t i = 0; i < st.items.size(); ++i) {
+    const std::string& item = st.items[i];
+    std::map<int, Eigen::Vector3d> truth;
+    for (const synth::TruthPointRow& p :
+         synth::ReadTruthPoints(st.take_dirs[i] / "truth_points.csv"))
+      if (p.name == "incisor") truth[static_cast<int>(p.frame)] = p.head_mm;
+    const std::vector<session::Take> takes = s.Takes();
+    const std::int64_t item_id = s.FindItem(item)->id;
+    const auto take = std::find_if(takes.begin(), takes.end(),
+                                   [&](const session::Take& t) { return t.item_id == item_id; });
+    ASSERT_NE(take, takes.end());
+    for (const auto& r : s.Results(take->id)) {
+      const std::string where = item + " frame " + std::to_string(r.frame_index);
+      const bool has_splint = item == "a" || (item == "u" && r.frame_index < kUFrom);
+      with_splint_frames += has_splint;
+      const std::string src = IncisorSourceOf(r);
+      const Eigen::Vector3d incisor(r.points[0], r.points[1], r.points[2]);
+      const nlohmann::json q = nlohmann::json::parse(r.quality_json);
+      const bool incisor_listed_missing =
+          std::find(q["missing_points"].begin(), q["missing_points"].end(), "incisor") !=
+          q["missing_points"].end();
+      if (src == "splint") {
+        ++splint;
+        EXPECT_TRUE(has_splint) << where;  // never a splint pose where no marker is drawn
+        splint_where_lost += !has_splint;
+        EXPECT_TRUE(q["jaw_valid"].get<bool>()) << where;
+      } else if (src == "predicted") {
+        ++predicted;
+        ++predicted_in[item];
+        EXPECT_FALSE(q["jaw_valid"].get<bool>()) << where;
+        ASSERT_TRUE(incisor.allFinite()) << where;
+        EXPECT_EQ(r.measures[0], incisor.z()) << where;  // JawHei
+        EXPECT_EQ(r.measures[1], incisor.x()) << where;  // JawAdv
+        EXPECT_FALSE(incisor_listed_missing) << where;
+        const double e = (incisor - truth.at(r.frame_index)).norm();
+        ss += e * e;
+        worst = std::max(worst, e);
+      } else {
+        EXPECT_EQ(src, "") << where;
+        ++none;
+        EXPECT_TRUE(std::isnan(r.points[0]) && std::isnan(r.measures[0])) << where;
+        if ((r.flags & kFlagUnusable) == 0) {
+          EXPECT_TRUE(incisor_listed_missing) << where;
+        }
+      }
+    }
+  }
+  const double rms = predicted ? std::sqrt(ss / predicted) : 0;
+  std::printf(
+      "36 frames: the splint's incisor in %d (of %d with the splint's markers), predicted in %d "
+      "(a %d, i %d, u %d), none in %d; predicted vs truth RMS %.3f mm, max %.3f mm\n",
+      splint, with_splint_frames, predicted, predicted_in["a"], predicted_in["i"],
+      predicted_in["u"], none, rms, worst);
+  EXPECT_EQ(rep.frames_with_predicted_incisor, predicted);
+  EXPECT_EQ(splint_where_lost, 0);
+  // Most frames of the take without the splint and of the one that loses it are predicted
+  // (the others lack an input bead), most frames with the splint keep its measure.
+  EXPECT_GE(predicted_in["i"], 10);
+  EXPECT_GE(predicted_in["u"], 5);
+  EXPECT_GE(splint * 10, with_splint_frames * 8);
+  // The stated tolerance (the tracking test's predictions are 0.06-0.09 mm RMS off).
+  EXPECT_LE(rms, 0.3);
+  EXPECT_LE(worst, 1.0);
+
+  // A second run finds every take tracked: nothing is tracked again, the rows stay.
+  const Rows before = AllResults(s);
+  const ProcessReport again = ProcessSession(st.db.string(), Opts(2, 4, 5));
+  EXPECT_EQ(again.takes_tracked, 0);
+  EXPECT_TRUE(SameRows(before, AllResults(s)));
+
+  // Cancelled after 8 frames were stored, then run again: the same rows, bit for bit, and the
+  // same incisor sources, as the uninterrupted run.
+  CancelToken cancel;
+  EXPECT_THROW(ProcessSession(resumed_db.string(), Opts(2, 4, 5),
+                              JobContext(
+                                  [&](const Progress& p) {
+                                    if (p.stage == "track" && p.done >= 8) cancel.Cancel();
+                                  },
+                                  &cancel)),
+               Cancelled);
+  ProcessSession(resumed_db.string(), Opts(2, 4, 5));
+  session::SessionStore r(resumed_db.string());
+  EXPECT_TRUE(SameRows(before, AllResults(r)));
+  int compared = 0;
+  for (const auto& t : s.Takes())
+    for (const auto& res : s.Results(t.id)) {
+      const auto other = r.Result(t.id, res.frame_index);
+      ASSERT_TRUE(other) << "take " << t.id << " frame " << res.frame_index;
+      EXPECT_EQ(IncisorSourceOf(*other), IncisorSourceOf(res));
+      ++compared;
+    }
+  EXPECT_EQ(compared, 36);
+}
+
+// A group predictor file for the result layout's points with the given input points (all
+// weights 0: only its binding matters here).
+std::string PredictorFile(const std::vector<std::string>& input_points) {
+  const std::vector<std::string> points = TrackedResultLayout().points;
+  model::GroupPredictor gp;
+  gp.from_group = "skin";
+  gp.to_group = "incisor";
+  gp.dim = 3;
+  for (const std::string& name : input_points) {
+    const auto p = std::find(points.begin(), points.end(), name) - points.begin();
+    for (int a = 0; a < 3; ++a) gp.input_coords.push_back(3 * static_cast<int>(p) + a);
+  }
+  gp.output_coords = {0, 1, 2};
+  gp.input_mean = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(gp.input_coords.size()));
+  gp.output_mean = Eigen::Vector3d(1, 2, 3);
+  gp.weights = Eigen::MatrixXd::Zero(3, static_cast<Eigen::Index>(gp.input_coords.size()));
+  return formats::FormatGroupPredictor(gp, points);
+}
+
+TEST_F(PipelineTest, AnIncisorPredictorThatDoesNotFitTheLayoutIsRefused) {
+  const fs::path db = CopyDb("incisor-refused");
+  const fs::path dir = db.parent_path();
+  const fs::path bad = dir / "bad-predictor.json", good = dir / "good-predictor.json";
+  WriteFileAtomically(bad, PredictorFile({"skin10", "lip01"}));  // lip01: not a marker
+  WriteFileAtomically(good, PredictorFile({"skin10", "skin20"}));
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  session::SessionStore s(db.string());
+  const std::string layout_before = *s.StationFile("bead_layout");
+  // set-station: refused, naming the file and the point; nothing stored (the rig given with it
+  // neither).
+  StationFileUpdate u;
+  u.incisor_predictor = bad;
+  const std::string rig_file = (dir / "rig.json").string();
+  WriteFileAtomically(rig_file, *s.StationFile("rig"));
+  u.rig = rig_file;
+  s.PutStationFile("rig", "{}");  // to see whether the rig is stored
+  std::string m = message([&] { SetStationFiles(s, db.string(), u); });
+  EXPECT_NE(m.find(bad.string()), std::string::npos) << m;
+  EXPECT_NE(m.find("'lip01' is not a marker of the bead layout"), std::string::npos) << m;
+  EXPECT_FALSE(s.StationFile("incisor_predictor"));
+  EXPECT_EQ(*s.StationFile("rig"), "{}");
+  // The good one is stored, with the rig.
+  u.incisor_predictor = good;
+  const std::vector<std::string> kinds = SetStationFiles(s, db.string(), u);
+  ASSERT_EQ(kinds.size(), 2u);
+  EXPECT_EQ(kinds[0], "rig");
+  EXPECT_EQ(kinds[1], "incisor_predictor");
+  EXPECT_EQ(*s.StationFile("incisor_predictor"), ReadFile(good));
+  // A new bead layout without skin20 does not fit the stored predictor: refused, nothing stored.
+  synth::BeadLayout fewer = synth::DefaultBeadLayout();
+  fewer.skin.erase(fewer.skin.begin() + 19);
+  const fs::path fewer_file = dir / "beads-without-skin20.json";
+  WriteFileAtomically(fewer_file, synth::BeadLayoutToJson(fewer));
+  StationFileUpdate beads;
+  beads.bead_layout = fewer_file;
+  m = message([&] { SetStationFiles(s, db.string(), beads); });
+  EXPECT_NE(m.find("station file 'incisor_predictor'"), std::string::npos) << m;
+  EXPECT_NE(m.find("'skin20' is not a marker of the bead layout"), std::string::npos) << m;
+  EXPECT_NE(m.find(fewer_file.string()), std::string::npos) << m;
+  EXPECT_EQ(*s.StationFile("bead_layout"), layout_before);
+
+  // session process with a predictor that does not fit (stored by other means, e.g. by an
+  // older station): refused at the check step, before any work, naming the station file.
+  s.PutStationFile("incisor_predictor", ReadFile(bad));
+  m = message([&] { ProcessSession(db.string(), Opts(1, 4, 5)); });
+  EXPECT_NE(m.find(db.string() + ": station file 'incisor_predictor'"), std::string::npos) << m;
+  EXPECT_NE(m.find("'lip01' is not a marker of the bead layout"), std::string::npos) << m;
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM frame_results"), 0);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 0);
+  EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM pipeline_steps"), 0);
 }
 
 }  // namespace
