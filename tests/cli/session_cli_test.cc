@@ -60,5 +60,65 @@ TEST(SessionCli, ACorruptDatabaseIsNamedAndLeftAlone) {
   EXPECT_FALSE(fs::exists(dir / "none.db"));
 }
 
+// A group predictor file (docs/formats.md) from the points incisor, skin10, lip01 to the
+// incisor, with the given input point (its weights 0: only its binding matters here).
+std::string PredictorJson(int input_point) {
+  nlohmann::json j = {{"format", "artiface-group-predictor"},
+                      {"version", 1},
+                      {"from", "skin"},
+                      {"to", "incisor"},
+                      {"dim", 3},
+                      {"points", {"incisor", "skin10", "lip01"}},
+                      {"input_coords", {3 * input_point, 3 * input_point + 1, 3 * input_point + 2}},
+                      {"output_coords", {0, 1, 2}},
+                      {"input_mean", {0, 0, 0}},
+                      {"output_mean", {1, 2, 3}},
+                      {"weights", {{0, 0, 0}, {0, 0, 0}, {0, 0, 0}}},
+                      {"lambda", 1},
+                      {"loo_rms", 0},
+                      {"nested_loo_rms", 0},
+                      {"baseline_rms", 0},
+                      {"observations", 10}};
+  return j.dump();
+}
+
+TEST(SessionCli, SetStationChecksTheIncisorPredictorAgainstTheBeadLayout) {
+  const fs::path dir = Scratch("session-cli-predictor");
+  const std::string beads = (dir / "beads.json").string();
+  const RunResult layout = RunArtiface("synth layout --out " + beads, dir);
+  ASSERT_EQ(layout.exit_code, 0) << layout.err;
+  const std::string db = (dir / "s.db").string();
+  ASSERT_EQ(RunArtiface("session new --db " + db, dir).exit_code, 0);
+  const fs::path bad = dir / "bad.json", good = dir / "good.json";
+  { std::ofstream(bad) << PredictorJson(2); }   // lip01: not a marker of the layout
+  { std::ofstream(good) << PredictorJson(1); }  // skin10
+  auto station_files = [&] {
+    const RunResult st = RunArtiface("session status --db " + db + " --json", dir);
+    EXPECT_EQ(st.exit_code, 0) << st.err;
+    return nlohmann::json::parse(st.out)["station_files"].dump();
+  };
+  // No bead layout yet: nothing to check the predictor against.
+  RunResult r = RunArtiface("session set-station --db " + db + " --incisor-predictor " + good.string(), dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("good.json: the session has no bead layout"));
+  EXPECT_EQ(station_files(), "[]");
+  // With the layout in the same call, a predictor that does not bind: neither is stored.
+  r = RunArtiface("session set-station --db " + db + " --beads " + beads + " --incisor-predictor " + bad.string(), dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("bad.json"));
+  EXPECT_THAT(r.err, HasSubstr("'lip01' is not a marker of the bead layout"));
+  EXPECT_EQ(station_files(), "[]");
+  r = RunArtiface("session set-station --db " + db + " --beads " + beads + " --incisor-predictor " + good.string(), dir);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("stored bead_layout incisor_predictor"));
+  EXPECT_EQ(station_files(), R"(["bead_layout","incisor_predictor"])");
+  // Later, against the stored layout: the bad one is refused, the stored one stays.
+  r = RunArtiface("session set-station --db " + db + " --incisor-predictor " + bad.string(), dir);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("station file 'bead_layout'"));
+  // --help tells what the option is for.
+  EXPECT_THAT(RunArtiface("session set-station --help", dir).out, HasSubstr("--incisor-predictor"));
+}
+
 }  // namespace
 }  // namespace artiface::testing
