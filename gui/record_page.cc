@@ -26,6 +26,7 @@
 #include "gui/image_convert.h"
 #include "gui/label_page.h"
 #include "gui/sources.h"
+#include "pipeline/station.h"
 #include "synth/scene.h"
 #include "tracking/geometry.h"
 #include "tracking/layout.h"
@@ -54,6 +55,16 @@ RecordPage::RecordPage(QWidget* parent) : QWidget(parent) {
   auto* open_db = new QPushButton(tr("Open session"));
   form->addRow(tr("Session"), db_edit_);
   form->addRow(QString(), open_db);
+  // The incisor predictor of sessions recorded without the splint (station file).
+  predictor_edit_ = new QLineEdit;
+  predictor_edit_->setPlaceholderText(tr("predictor.json (no splint)"));
+  predictor_edit_->setToolTip(
+      tr("Group predictor skin -> incisor (artiface model predict-group --from skin --to "
+         "incisor), fitted on a session recorded with the splint: processing predicts the "
+         "incisor, JawHei and JawAdv where the splint is not seen"));
+  auto* set_predictor = new QPushButton(tr("Set incisor predictor"));
+  form->addRow(tr("Predictor"), predictor_edit_);
+  form->addRow(QString(), set_predictor);
   source_box_ = new QComboBox;
   auto* model = new QStandardItemModel(source_box_);
   for (const SourceEntry& e : ListSources()) {
@@ -154,6 +165,10 @@ RecordPage::RecordPage(QWidget* parent) : QWidget(parent) {
     const QString err = OpenSession(db_edit_->text());
     status_->setText(err.isEmpty() ? tr("session open") : err);
   });
+  connect(set_predictor, &QPushButton::clicked, this, [this] {
+    const QString err = SetIncisorPredictor(predictor_edit_->text());
+    status_->setText(err.isEmpty() ? tr("incisor predictor stored in the session") : err);
+  });
   connect(preview_button_, &QPushButton::clicked, this, [this] {
     if (previewing()) {
       StopSource();
@@ -184,6 +199,21 @@ RecordPage::~RecordPage() {
   StopSource();
 }
 
+QString RecordPage::SetIncisorPredictor(const QString& path) {
+  if (!store_) return tr("open a session first");
+  if (path.isEmpty()) return tr("give the incisor predictor file");
+  try {
+    pipeline::StationFileUpdate u;
+    u.incisor_predictor = path.toStdString();
+    pipeline::SetStationFiles(*store_, db_path_, u);
+  } catch (const std::exception& e) {
+    return QString::fromStdString(e.what());
+  }
+  predictor_edit_->setText(path);
+  predictor_edit_->setPlaceholderText(tr("the session has a predictor"));
+  return {};
+}
+
 QString RecordPage::OpenSession(const QString& path) {
   if (recording()) return tr("stop recording first");
   try {
@@ -196,6 +226,10 @@ QString RecordPage::OpenSession(const QString& path) {
   db_path_ = path.toStdString();
   db_edit_->setText(path);
   items_ = store_->Corpus();
+  predictor_edit_->clear();
+  predictor_edit_->setPlaceholderText(store_->StationFile("incisor_predictor")
+                                          ? tr("the session has a predictor")
+                                          : tr("predictor.json (no splint)"));
   item_ = 0;
   if (const auto rig = store_->StationFile("rig")) {
     try {

@@ -56,6 +56,11 @@ class RecordPage : public QWidget {
 
   /// Opens (or creates) the session database; error or empty.
   QString OpenSession(const QString& path);
+  /// Stores `path` as the open session's incisor predictor (station file
+  /// "incisor_predictor", pipeline::SetStationFiles: checked against the session's bead layout,
+  /// nothing stored on error); `session process` then predicts the incisor where the splint is
+  /// not seen. Error or empty.
+  QString SetIncisorPredictor(const QString& path);
   QString session_path() const;
   /// Opens a source by spec (gui/sources.h) and starts the preview; error or empty. For a
   /// camera, the format and controls of the page's fields are applied (SetCameraControls).
@@ -146,6 +151,7 @@ class RecordPage : public QWidget {
   std::int64_t fps_since_ns_ = 0;
 
   QLineEdit* db_edit_;
+  QLineEdit* predictor_edit_;
   QComboBox* source_box_;
   QLineEdit* file_edit_;
   QDoubleSpinBox* fps_box_;

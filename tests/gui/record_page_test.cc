@@ -5,8 +5,11 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include <QApplication>
+#include <QLineEdit>
+#include <QPushButton>
 #include <QSettings>
 #include <QSignalSpy>
 #include <QTabWidget>
@@ -159,6 +162,49 @@ class RecordPageTest : public QObject {
     QVERIFY2(testing::WaitFor([&] { return both() >= 15; }, 30000),
              qPrintable(QString::number(both())));
     page.StopSource();
+  }
+
+  void SetsTheIncisorPredictor() {
+    // After the first test: the session has the synthetic station's bead layout. A group
+    // predictor file (docs/formats.md) with one input point: lip01 (not a marker of the
+    // layout, refused) or skin10.
+    const fs::path db = dir_ / "s.db";
+    auto predictor = [](int input) {
+      const int c = 3 * input;
+      return "{\"format\": \"artiface-group-predictor\", \"version\": 1, \"from\": \"skin\", "
+             "\"to\": \"incisor\", \"dim\": 3, \"points\": [\"incisor\", \"skin10\", \"lip01\"], "
+             "\"input_coords\": [" +
+             std::to_string(c) + ", " + std::to_string(c + 1) + ", " + std::to_string(c + 2) +
+             "], \"output_coords\": [0, 1, 2], \"input_mean\": [0, 0, 0], \"output_mean\": [1, "
+             "2, 3], \"weights\": [[0, 0, 0], [0, 0, 0], [0, 0, 0]], \"lambda\": 1, \"loo_rms\": "
+             "0, "
+             "\"nested_loo_rms\": 0, \"baseline_rms\": 0, \"observations\": 10}";
+    };
+    const fs::path bad = dir_ / "bad-predictor.json", good = dir_ / "good-predictor.json";
+    { std::ofstream(bad) << predictor(2); }
+    { std::ofstream(good) << predictor(1); }
+    RecordPage page;
+    QVERIFY(!page.SetIncisorPredictor(QString::fromStdString(good.string())).isEmpty());
+    QVERIFY(page.OpenSession(QString::fromStdString(db.string())).isEmpty());
+    const QString err = page.SetIncisorPredictor(QString::fromStdString(bad.string()));
+    QVERIFY2(err.contains("bad-predictor.json") &&
+                 err.contains("'lip01' is not a marker of the bead layout"),
+             qPrintable(err));
+    QVERIFY(!session::SessionStore(db.string()).StationFile("incisor_predictor"));
+    // Through the page's field and button, as the researcher does.
+    QLineEdit* edit = nullptr;
+    for (QLineEdit* e : page.findChildren<QLineEdit*>())
+      if (e->placeholderText().contains("predictor")) edit = e;
+    QPushButton* button = nullptr;
+    for (QPushButton* b : page.findChildren<QPushButton*>())
+      if (b->text() == "Set incisor predictor") button = b;
+    QVERIFY(edit && button);
+    edit->setText(QString::fromStdString(good.string()));
+    QTest::mouseClick(button, Qt::LeftButton);
+    QVERIFY2(page.status().contains("incisor predictor stored"), qPrintable(page.status()));
+    const auto stored = session::SessionStore(db.string()).StationFile("incisor_predictor");
+    QVERIFY(stored);
+    QCOMPARE(QString::fromStdString(*stored), QString::fromStdString(predictor(1)));
   }
 
   void TheWindowRemembersItsState() {
