@@ -17,14 +17,7 @@ namespace {
 
 // The quality record's "lips_inner_depth" ("measured", "default"), or "" if none.
 std::string InnerLipDepthOf(const std::string& quality_json) {
-  if (quality_json.find("lips_inner_depth") == std::string::npos) return "";
-  try {
-    const auto j = nlohmann::json::parse(quality_json);
-    const auto it = j.find("lips_inner_depth");
-    return it != j.end() && it->is_string() ? it->get<std::string>() : "";
-  } catch (const std::exception&) {
-    return "";
-  }
+  return QualityString(quality_json, "lips_inner_depth");
 }
 
 }  // namespace
@@ -92,6 +85,17 @@ std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& stor
   return none;
 }
 
+std::string QualityString(const std::string& quality_json, const std::string& key) {
+  if (quality_json.find(key) == std::string::npos) return "";
+  try {
+    const auto j = nlohmann::json::parse(quality_json);
+    const auto it = j.find(key);
+    return it != j.end() && it->is_string() ? it->get<std::string>() : "";
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
 AssembledTable AssembleTable(session::SessionStore& store) {
   const ResultLayout layout = GetResultLayout(store);
   AssembledTable out;
@@ -103,6 +107,8 @@ AssembledTable AssembleTable(session::SessionStore& store) {
   obs.text_columns.push_back({"label", {}});
   std::vector<std::vector<double>> rows_p, rows_m;
   std::vector<bool> depth_seen;
+  std::string predicted;  // items whose incisor is predicted from the skin
+  int n_predicted = 0;
   for (const session::CorpusItem& item : store.Corpus()) {
     const auto rep = store.GetRepresentative(item.id);
     if (!rep) {
@@ -125,7 +131,15 @@ AssembledTable AssembleTable(session::SessionStore& store) {
     rows_p.push_back(r->points);
     rows_m.push_back(r->measures);
     depth_seen.push_back(InnerLipDepthOf(r->quality_json) != "default");
+    if (QualityString(r->quality_json, "incisor_source") == "predicted") {
+      predicted += (n_predicted++ ? " " : "") + item.code;
+    }
   }
+  if (n_predicted > 0)
+    out.notes.push_back("the incisor, JawHei and JawAdv of " + std::to_string(n_predicted) +
+                        " item(s) (" + predicted +
+                        ") predicted from the skin beads by the station's incisor predictor, "
+                        "not measured by the splint");
   if (auto note = FillUnseenInnerLipDepth(store, layout, rows_p, depth_seen))
     out.notes.push_back(*note);
   FillObservationRows(layout, rows_p, rows_m, obs);

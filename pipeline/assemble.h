@@ -34,6 +34,10 @@ ResultLayout GetResultLayout(session::SessionStore& store);
 std::vector<std::string> ProposeRepresentativeFrames(session::SessionStore& store, int window,
                                                      const JobContext& job = {});
 
+/// A string field of a frame's quality record (FrameResult::quality_json), e.g.
+/// "incisor_source" or "lips_inner_depth"; "" when it has none or does not parse.
+std::string QualityString(const std::string& quality_json, const std::string& key);
+
 struct AssembledTable {
   model::Observations obs;           ///< one row per item: its representative frame
   std::vector<std::string> skipped;  ///< "code: reason" for items left out

@@ -75,6 +75,7 @@ std::string FormatMarkersCsv(session::SessionStore& s) {
   for (const auto& p : layout.points)
     for (const char* a : {"_x", "_y", "_z"}) head.push_back(p + a);
   for (const auto& m : layout.measures) head.push_back(m);
+  head.push_back("incisor_source");
   w.Row(head);
   for (const session::Take& t : s.Takes()) {
     const auto frames = s.Frames(t.id);
@@ -90,6 +91,7 @@ std::string FormatMarkersCsv(session::SessionStore& s) {
           Num(time_s, "%.6f"),       std::to_string(r.flags)};
       for (double v : r.points) row.push_back(Num(v));
       for (double v : r.measures) row.push_back(Num(v));
+      row.push_back(QualityString(r.quality_json, "incisor_source"));
       w.Row(row);
     }
   }

@@ -616,8 +616,8 @@ TEST(Export, TrcAndMarkersCsvOnAMemoryDatabase) {
   const std::string csv = FormatMarkersCsv(s);
   EXPECT_EQ(csv.substr(0, csv.find('\n')),
             "take,item,attempt,frame,time_s,flags,incisor_x,incisor_y,incisor_z,skin01_x,skin01_y,"
-            "skin01_z,JawHei");
-  EXPECT_NE(csv.find("\n1,apa,1,1,0.016667,1,1.0000,2.0000,3.0000,,,,0.5000\n"), std::string::npos)
+            "skin01_z,JawHei,incisor_source");
+  EXPECT_NE(csv.find("\n1,apa,1,1,0.016667,1,1.0000,2.0000,3.0000,,,,0.5000,\n"), std::string::npos)
       << csv;
   EXPECT_NE(FormatSessionReport(s).find("<h1>Session report</h1>"), std::string::npos);
 }
@@ -777,6 +777,30 @@ TEST_F(PipelineTest, PredictsTheIncisorFromTheSkinWhereTheSplintIsNotSeen) {
   // The stated tolerance (the tracking test's predictions are 0.06-0.09 mm RMS off).
   EXPECT_LE(rms, 0.3);
   EXPECT_LE(worst, 1.0);
+
+  // The table says which items' incisor is predicted; the markers export says it per frame.
+  std::string expected_items;
+  int expected_n = 0;
+  for (const std::string& item : st.items) {
+    const auto rep_frame = s.GetRepresentative(s.FindItem(item)->id);
+    ASSERT_TRUE(rep_frame) << item;
+    if (IncisorSourceOf(*s.Result(rep_frame->take_id, rep_frame->frame_index)) == "predicted")
+      expected_items += (expected_n++ ? " " : "") + item;
+  }
+  EXPECT_GE(expected_n, 1);  // "i" has no splint at all
+  const AssembledTable table_out = AssembleTable(s);
+  bool noted = false;
+  for (const std::string& n : table_out.notes)
+    noted = noted || n.find(std::to_string(expected_n) + " item(s) (" + expected_items +
+                            ") predicted from the skin") != std::string::npos;
+  EXPECT_TRUE(noted) << expected_items;
+  const std::string markers = FormatMarkersCsv(s);
+  EXPECT_NE(markers.find(",incisor_source\n"), std::string::npos);
+  int predicted_rows = 0;
+  for (size_t at = markers.find(",predicted\n"); at != std::string::npos;
+       at = markers.find(",predicted\n", at + 1))
+    ++predicted_rows;
+  EXPECT_EQ(predicted_rows, predicted);
 
   // A second run finds every take tracked: nothing is tracked again, the rows stay.
   const Rows before = AllResults(s);
