@@ -280,8 +280,9 @@ void RegisterSessionCommands(CLI::App& app) {
     auto quiet = std::make_shared<bool>(false);
     CLI::App* c = cmd->add_subcommand(
         "process",
-        "Process the session end to end: calibrate, track every take, propose representative frames, assemble the "
-        "articulation table, build the AV and MS models. Resumes where a previous run stopped.");
+        "Process the session end to end: calibrate, track every take (with the station's incisor predictor, the "
+        "incisor, JawHei and JawAdv predicted from the skin where the splint is not seen), propose representative "
+        "frames, assemble the articulation table, build the AV and MS models. Resumes where a previous run stopped.");
     c->add_option("session,--db", *db, "Session database")->required();
     c->add_option("--jobs", *jobs, "Takes tracked at once (default: the machine's cores)")->check(CLI::Range(0, 256));
     c->add_flag("--quiet", *quiet, "No progress lines");

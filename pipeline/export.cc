@@ -184,12 +184,16 @@ std::string FormatSessionReport(session::SessionStore& s) {
   // Tracking and the table.
   o += "<h2>Tracking</h2>\n";
   session::Statement& ts = s.db().Prepare(
-      "SELECT COUNT(*), SUM(flags & 2 = 0), SUM(flags & 1 != 0), SUM(flags & 4 != 0) FROM "
-      "frame_results");
+      "SELECT COUNT(*), SUM(flags & 2 = 0), SUM(flags & 1 != 0), SUM(flags & 4 != 0), "
+      "SUM(quality LIKE '%\"incisor_source\":\"predicted\"%') FROM frame_results");
   ts.Step();
   o += "<p>" + std::to_string(ts.Int(0)) + " frames tracked; " + std::to_string(ts.Int(1)) +
        " with a head frame; " + std::to_string(ts.Int(2)) + " with a marker missing; " +
-       std::to_string(ts.Int(3)) + " without the lips (not tracked yet).</p>\n";
+       std::to_string(ts.Int(3)) + " without the lips (not tracked yet)";
+  if (ts.Int(4) > 0)
+    o += "; " + std::to_string(ts.Int(4)) +
+         " with the incisor predicted from the skin beads (no splint pose)";
+  o += ".</p>\n";
   ts.Reset();
   if (const auto info = s.StepDone("models")) {
     const auto j = nlohmann::json::parse(*info, nullptr, false);

@@ -801,6 +801,9 @@ TEST_F(PipelineTest, PredictsTheIncisorFromTheSkinWhereTheSplintIsNotSeen) {
        at = markers.find(",predicted\n", at + 1))
     ++predicted_rows;
   EXPECT_EQ(predicted_rows, predicted);
+  EXPECT_NE(FormatSessionReport(s).find(std::to_string(predicted) +
+                                        " with the incisor predicted from the skin beads"),
+            std::string::npos);
 
   // A second run finds every take tracked: nothing is tracked again, the rows stay.
   const Rows before = AllResults(s);
