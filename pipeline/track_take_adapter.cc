@@ -106,6 +106,18 @@ tracking::Tracker MakeTakeTracker(const TakeSetup& t,
   return tracker;
 }
 
+// The record of a frame without the splint's jaw pose with the incisor, JawHei and JawAdv the
+// station's predictor gives, as `artiface track --incisor-predictor` fills them
+// (tracking::FillPredictedIncisor); empty without a predictor or when an input bead is not
+// measured.
+std::optional<tracking::FrameRecord> PredictedIncisor(const TakeSetup& t,
+                                                      const tracking::TrackedFrame& tf) {
+  if (!t.incisor_predictor) return std::nullopt;
+  tracking::FrameRecord rec = tracking::MakeFrameRecord(tf);
+  if (!tracking::FillPredictedIncisor(*t.incisor_predictor, rec)) return std::nullopt;
+  return rec;
+}
+
 }  // namespace
 
 ResultLayout TrackedResultLayout() {
@@ -218,15 +230,13 @@ TakeTrackingSummary TrackTakeFrames(
         for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = g.incisor_head_mm[k];
         r.measures[0] = g.jaw_hei_mm;
         r.measures[1] = g.jaw_adv_mm;
-      } else if (tracking::FrameRecord rec = tracking::MakeFrameRecord(tf);
-                 setup.incisor_predictor &&
-                 tracking::FillPredictedIncisor(*setup.incisor_predictor, rec)) {
+      } else if (const auto rec = PredictedIncisor(setup, tf)) {
         // No jaw pose (no splint, or the splint lost): the incisor from the skin beads.
         ++sum.predicted_incisor_frames;
         incisor_source = "predicted";
-        for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = rec.incisor_head_mm[k];
-        r.measures[0] = rec.jaw_hei_mm;
-        r.measures[1] = rec.jaw_adv_mm;
+        for (int k = 0; k < 3; ++k) r.points[static_cast<size_t>(k)] = rec->incisor_head_mm[k];
+        r.measures[0] = rec->jaw_hei_mm;
+        r.measures[1] = rec->jaw_adv_mm;
       } else {
         marker_missing = true;
         missing.push_back("incisor");
