@@ -122,7 +122,8 @@ void RegisterSessionCommands(CLI::App& app) {
     c->add_option("--item", *item, "Corpus item code, e.g. apa")->required();
     c->add_option("--video", *video, "The take's recording (.afv) with its frame log")->required()->check(CLI::ExistingFile);
     c->add_option("--labels", *labels,
-                  "Initial labelling: CSV marker,view,x,y of clicks on the first frame's markers (view front or profile)")
+                  "Initial labelling: CSV marker,view,x,y of clicks on the first frame's markers (view front or profile); "
+                  "the three references in both views suffice")
         ->check(CLI::ExistingFile);
     c->callback([db, item, video, labels] {
       const std::vector<session::MarkerLabel> clicks = labels->empty() ? std::vector<session::MarkerLabel>{} : ReadLabels(*labels);

@@ -141,7 +141,8 @@ void RegisterTrackCommand(CLI::App& app) {
       ->required();
   c->add_option("--labels", a->labels,
                 "initial labelling of the first frame: CSV lines marker,view,u_px,v_px "
-                "(view: front or profile), e.g. from clicks")
+                "(view: front or profile), e.g. from clicks; the three references in both views "
+                "suffice (the tracker finds the other markers from them)")
       ->required();
   c->add_option("--out", a->out, "CSV file to write (one row per frame)")->required();
   c->add_option("--incisor-predictor", a->incisor_predictor,
