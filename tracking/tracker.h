@@ -74,10 +74,11 @@ struct TrackerOptions {
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
-  /// tracker's hidden-bead test take it flags more visible beads as hidden (precision 0.954
-  /// against 0.963), and why is not understood yet. The session pipeline turns it on (no wrong
-  /// identity over the 34-item session, tests/pipeline/identity_test.cc), as does
-  /// `artiface track --lamps`.
+  /// tracker's hidden-bead test take it flags one visible bead image more as hidden (precision
+  /// 0.954 against 0.963; the same partly covered bead, skin17 in the profile view, in other
+  /// frames: the lamps change which of its fits pass the residual bound). The session pipeline
+  /// turns it on (no wrong identity over the 34-item session, tests/pipeline/identity_test.cc), as
+  /// does `artiface track --lamps`.
   bool estimate_light = false;
   int light_min_beads = 8;
   /// One lamp lights the scene: the profile view's lamp direction is the front view's carried

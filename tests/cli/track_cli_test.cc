@@ -2,6 +2,7 @@
 // against the synthetic truth, the incisor predicted from the skin where the splint is not
 // seen (--incisor-predictor), and bad input (a label naming no marker, a predictor from
 // points that are not markers) refused with nothing written.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -99,12 +100,10 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
   // frames without the jaw).
   auto add_jaw_errors = [&](const std::vector<std::string>& r, int f, double& hei, double& adv) {
     const auto& t = truth[static_cast<size_t>(f)];
-    hei += std::pow(std::stod(r[static_cast<size_t>(c_hei)]) -
-                        std::stod(t[static_cast<size_t>(t_hei)]),
-                    2);
-    adv += std::pow(std::stod(r[static_cast<size_t>(c_adv)]) -
-                        std::stod(t[static_cast<size_t>(t_adv)]),
-                    2);
+    hei += std::pow(
+        std::stod(r[static_cast<size_t>(c_hei)]) - std::stod(t[static_cast<size_t>(t_hei)]), 2);
+    adv += std::pow(
+        std::stod(r[static_cast<size_t>(c_adv)]) - std::stod(t[static_cast<size_t>(t_adv)]), 2);
   };
   static constexpr const char* kLipMeasures[3] = {"ProTop", "LipHei", "LipTop"};
   int c_lip[3], t_lip[3], n_lip[3] = {0, 0, 0};
@@ -146,11 +145,11 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
   }
   // In this take the jaw opens from the first frame, by more than 20 px a frame at the splint
   // in the front view. The splint markers are found again by their colour's pattern
-  // (Tracker::SplintPattern), so that 5 of the 12 frames have the jaw pose (1 before); in the
-  // others a splint marker is still rejected in the profile view (docs/tracking.md). Where a
-  // frame has it, it must match the truth to within a gross error (a wrong column, unit or
-  // frame); the accuracy figure is the tracking/geometry tests'.
-  EXPECT_GE(jaw, 4);
+  // (Tracker::SplintPattern) and exempt from the 3D step check when they have the splint's
+  // shape, so that every frame has the jaw pose (1 of 12, then 5, before those). It must match
+  // the truth to within a gross error (a wrong column, unit or frame); the accuracy figure is
+  // the tracking/geometry tests'.
+  EXPECT_EQ(jaw, kFrames);
   if (jaw > 0) {
     EXPECT_LT(std::sqrt(s_hei / jaw), 0.5);
     EXPECT_LT(std::sqrt(s_adv / jaw), 0.5);
@@ -192,6 +191,45 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
     if (l_jaw > 0) {
       EXPECT_LT(std::sqrt(l_hei / l_jaw), 0.5);
       EXPECT_LT(std::sqrt(l_adv / l_jaw), 0.5);
+    }
+  }
+
+  // The references' clicks alone (six lines): the tracker finds the other markers from them;
+  // the same frames with a head frame and the jaw, within the same gross bound of the truth.
+  {
+    std::string refs = "marker,view,u_px,v_px\n";
+    std::istringstream all(labels);
+    std::string line;
+    while (std::getline(all, line))
+      if (line.rfind("ref", 0) == 0) refs += line + "\n";
+    { std::ofstream(dir / "refs.csv") << refs; }
+    const fs::path refs_out = dir / "frames_refs.csv";
+    RunResult few = RunArtiface(
+        common + " --labels " + (dir / "refs.csv").string() + " --out " + refs_out.string(), dir);
+    ASSERT_EQ(few.exit_code, 0) << few.err;
+    const auto few_rows = ReadCsv(refs_out);
+    ASSERT_EQ(few_rows.size(), rows.size());
+    double f_hei = 0, f_adv = 0;
+    int f_jaw = 0;
+    for (int f = 1; f <= kFrames; ++f) {
+      const auto& r = few_rows[static_cast<size_t>(f)];
+      EXPECT_EQ(r[static_cast<size_t>(c_head)], "1") << "frame " << f - 1;
+      if (r[static_cast<size_t>(c_hei)].empty()) continue;
+      ++f_jaw;
+      add_jaw_errors(r, f, f_hei, f_adv);
+    }
+    std::printf("from the references' 6 clicks (of %zu), without --lamps: jaw in %d of %d frames",
+                static_cast<size_t>(std::count(labels.begin(), labels.end(), '\n') - 1), f_jaw,
+                kFrames);
+    if (f_jaw > 0)
+      std::printf(": JawHei RMS %.3f, JawAdv RMS %.3f mm", std::sqrt(f_hei / f_jaw),
+                  std::sqrt(f_adv / f_jaw));
+    std::printf("\n");
+    EXPECT_EQ(std::count(refs.begin(), refs.end(), '\n'), 7);
+    EXPECT_EQ(f_jaw, kFrames);
+    if (f_jaw > 0) {
+      EXPECT_LT(std::sqrt(f_hei / f_jaw), 0.5);
+      EXPECT_LT(std::sqrt(f_adv / f_jaw), 0.5);
     }
   }
 
@@ -243,10 +281,10 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
                                 dir);
     ASSERT_EQ(fit.exit_code, 0) << fit.err;
     const fs::path out2 = dir / "frames-predicted.csv";
-    RunResult pred = RunArtiface(common + " --labels " + (dir / "labels.csv").string() +
-                                     " --incisor-predictor " + predictor.string() + " --out " +
-                                     out2.string(),
-                                 dir);
+    RunResult pred =
+        RunArtiface(common + " --labels " + (dir / "labels.csv").string() +
+                        " --incisor-predictor " + predictor.string() + " --out " + out2.string(),
+                    dir);
     ASSERT_EQ(pred.exit_code, 0) << pred.err;
     EXPECT_THAT(pred.out, HasSubstr("with the incisor predicted from the skin"));
     const auto rows2 = ReadCsv(out2);
@@ -272,9 +310,8 @@ TEST(TrackCli, TracksASyntheticTakeAndMatchesTheJawTruth) {
       EXPECT_EQ(r[static_cast<size_t>(c_adv)], r[c_ix]);
       for (int c : {c_hei, c_adv}) {
         const int tc = c == c_hei ? t_hei : t_adv;
-        s_pred += std::pow(std::stod(r[static_cast<size_t>(c)]) -
-                               std::stod(t[static_cast<size_t>(tc)]),
-                           2);
+        s_pred += std::pow(
+            std::stod(r[static_cast<size_t>(c)]) - std::stod(t[static_cast<size_t>(tc)]), 2);
       }
     }
     EXPECT_EQ(splint, jaw);
