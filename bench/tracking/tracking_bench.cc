@@ -58,9 +58,15 @@ struct Fixture {
           clicks[static_cast<size_t>(i)].image_px[static_cast<size_t>(v)] = p.image_px[v];
     }
   }
-  Tracker MakeTracker(TrackerOptions options = {}) const {
+  /// From clicks on every marker visible in frame 0, or on the three references only (the
+  /// tracker then finds the others from them).
+  Tracker MakeTracker(TrackerOptions options = {}, bool references_only = false) const {
     Tracker t(cameras, regions, layout, synth::DefaultWorldFromHead(), options);
-    t.SetInitialImages(clicks);
+    std::vector<MarkerImages> c = clicks;
+    if (references_only)
+      for (size_t i = 0; i < c.size(); ++i)
+        if (layout.markers[i].kind != MarkerKind::kReference) c[i] = MarkerImages{};
+    t.SetInitialImages(c);
     return t;
   }
 };
@@ -156,6 +162,23 @@ void BM_AllStepsColdStart(benchmark::State& state) {
                  std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
 }
 BENCHMARK(BM_AllStepsColdStart)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
+
+// The cold start from the references' six clicks alone: every other marker is found by
+// growing out from them (TrackerOptions::grow_unlabelled), one after another.
+void BM_AllStepsColdStartFromTheReferences(benchmark::State& state) {
+  cv::setNumThreads(1);
+  const Fixture& fx = GetFixture();
+  int64_t n = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (auto _ : state) {
+    AllSteps steps(fx.MakeTracker(OptionsFor(state), /*references_only=*/true));
+    benchmark::DoNotOptimize(steps.Run(fx, 0, fx.frames[0]));
+    ++n;
+  }
+  ReportPerFrame(state,
+                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), n);
+}
+BENCHMARK(BM_AllStepsColdStartFromTheReferences)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 template <typename Measure>
 void BeadBench(benchmark::State& state, Measure measure, bool shaded = false) {
