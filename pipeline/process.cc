@@ -111,11 +111,49 @@ void CheckInputs(SessionStore& s, const std::string& db_path) {
       throw InputError(name + ": its video " + t.video_path +
                        " changed since it was added (content hash " + t.content_hash + ", now " +
                        h + "); nothing was processed");
-    if (t.status != "tracked" && s.TakeLabels(t.id).empty())
-      throw InputError(name +
-                       ": no initial labelling (clicks on the first frame's markers; `session "
-                       "add-take --labels`)");
   }
+  // A take without its own labelling is tracked from another take's references' clicks
+  // (LabellingFor); with no labelled take at all there is nothing to start from.
+  bool any_labelled = false;
+  for (const session::Take& t : takes) any_labelled = any_labelled || !s.TakeLabels(t.id).empty();
+  if (!any_labelled)
+    for (const session::Take& t : takes)
+      if (t.status != "tracked")
+        throw InputError(TakeName(s, t) +
+                         ": no initial labelling, and no take of the session has one (clicks on "
+                         "the first frame's markers, the three references in both views "
+                         "suffice; `session add-take --labels`)");
+}
+
+// The initial labelling a take is tracked from: its own, else the references' clicks of the
+// nearest labelled take before it (else after it) in the session's order. The speaker sits
+// where they sat: the references are then found within the re-acquisition radius, and the
+// tracker finds the other markers from them (a take whose head moved more is reported by
+// TrackTakes: few frames with a head frame). `from` gets that take's name, empty for its own.
+std::vector<session::MarkerLabel> LabellingFor(SessionStore& s,
+                                               const std::vector<session::Take>& takes,
+                                               const session::Take& take, std::string& from) {
+  from.clear();
+  std::vector<session::MarkerLabel> own = s.TakeLabels(take.id);
+  if (!own.empty()) return own;
+  size_t at = 0;
+  while (at < takes.size() && takes[at].id != take.id) ++at;
+  auto references_of = [&](size_t k) {
+    std::vector<session::MarkerLabel> refs;
+    for (const session::MarkerLabel& l : s.TakeLabels(takes[k].id))
+      if (l.marker.rfind("ref", 0) == 0) refs.push_back(l);
+    return refs;
+  };
+  for (size_t d = 1; d <= takes.size(); ++d) {
+    for (const size_t k : {at - d, at + d}) {  // before, then after (at - d wraps when d > at)
+      if (k >= takes.size()) continue;
+      std::vector<session::MarkerLabel> refs = references_of(k);
+      if (refs.empty()) continue;
+      from = TakeName(s, takes[k]);
+      return refs;
+    }
+  }
+  return {};
 }
 
 // Step 2: the calibration, from the session's calibration sequence.
@@ -219,19 +257,23 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
                     beads = *s.StationFile("bead_layout"),
                     predictor = s.StationFile("incisor_predictor").value_or("");
   int total_frames = 0;
-  auto input_of = [&](const session::Take& t) {
-    return TakeTrackingInput{t.video_path,   cal, rig,      beads, s.TakeLabels(t.id),
-                             TakeName(s, t), {},  predictor};
+  const std::vector<session::Take> all_takes = s.Takes();
+  std::vector<std::string> labelled_from(todo.size());  // another take's name, if borrowed
+  auto input_of = [&](const session::Take& t, std::string& from) {
+    return TakeTrackingInput{
+        t.video_path,   cal, rig,      beads, LabellingFor(s, all_takes, t, from),
+        TakeName(s, t), {},  predictor};
   };
-  for (const session::Take& t : todo) {
-    inputs.push_back(input_of(t));
-    total_frames += t.frame_count;
+  for (size_t k = 0; k < todo.size(); ++k) {
+    inputs.push_back(input_of(todo[k], labelled_from[k]));
+    total_frames += todo[k].frame_count;
   }
   // The lamps, once for the session, from its first take (whether or not it is tracked
   // already: a resumed run uses the same lamps); every take's tracker uses them.
   std::string lamps_from;
   if (!opt.track_take) {
-    const TakeTrackingInput in = input_of(s.Takes().front());
+    std::string from;
+    const TakeTrackingInput in = input_of(all_takes.front(), from);
     const auto lamps = EstimateSessionLamps(in);
     for (TakeTrackingInput& i : inputs) i.lamps = lamps;
     lamps_from = lamps[0] ? "; the lamps from " + in.name : "; no lamp found in " + in.name;
@@ -347,6 +389,26 @@ void TrackTakes(SessionStore& s, const ProcessOptions& opt, const JobContext& jo
                          : " (the incisor predicted from the skin in " +
                                std::to_string(rep.frames_with_predicted_incisor) + " more)") +
       ", lips in " + std::to_string(rep.frames_with_lips) + " frames" + lamps_from);
+  // The takes tracked from another take's clicks, and those of them that lost the head.
+  int borrowed = 0;
+  std::string short_of_head;
+  for (size_t k = 0; k < todo.size(); ++k) {
+    if (labelled_from[k].empty()) continue;
+    ++borrowed;
+    if (sums[k].head_frames < sums[k].frames)
+      short_of_head += std::string(short_of_head.empty() ? "" : ", ") + inputs[k].name + " (from " +
+                       labelled_from[k] + ": a head frame in " +
+                       std::to_string(sums[k].head_frames) + " of " +
+                       std::to_string(sums[k].frames) + " frames)";
+  }
+  if (borrowed > 0)
+    rep.done.push_back(
+        "track: " + std::to_string(borrowed) +
+        " takes without a labelling of their own were tracked from the references' clicks of "
+        "the nearest labelled take" +
+        (short_of_head.empty() ? std::string("; each has a head frame in every frame")
+                               : "; without a head frame in some frames: " + short_of_head +
+                                     " (label their first frame and process them again)"));
 }
 
 // Which columns of the table have no value at all.

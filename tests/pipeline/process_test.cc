@@ -342,6 +342,60 @@ TEST_F(PipelineTest, MissingOrChangedVideoIsRefusedBeforeAnyWork) {
   EXPECT_EQ(Count(s, "SELECT COUNT(*) FROM calibrations"), 0);
 }
 
+// A take without a labelling of its own is tracked from the references' clicks of the
+// nearest labelled take (the speaker sits where they sat); the report says which. With no
+// labelled take in the session, processing is refused before any work, naming a take.
+TEST_F(PipelineTest, TakesWithoutALabellingAreTrackedFromAnotherTakesReferences) {
+  const fs::path db = CopyDb("borrowed-labels");
+  {
+    session::SessionStore s(db.string());
+    const auto takes = s.Takes();
+    ASSERT_EQ(takes.size(), 3u);
+    ASSERT_FALSE(s.TakeLabels(takes[0].id).empty());
+    s.SetTakeLabels(takes[1].id, {});
+    s.SetTakeLabels(takes[2].id, {});
+  }
+  const ProcessReport rep = ProcessSession(db.string(), Opts(2, 4, 5));
+  bool said = false;
+  for (const std::string& d : rep.done) {
+    std::printf("%s\n", d.c_str());
+    said = said || (d.find("2 takes without a labelling of their own") != std::string::npos &&
+                    d.find("each has a head frame in every frame") != std::string::npos);
+  }
+  EXPECT_TRUE(said);
+  EXPECT_EQ(rep.frames_with_head, 36);
+  session::SessionStore s(db.string());
+  for (const auto& t : s.Takes()) EXPECT_EQ(t.status, "tracked") << t.id;
+  // The two takes tracked from take a's clicks: every stored marker point on its own bead.
+  SyntheticStudy borrowed = *study_;
+  borrowed.items.erase(borrowed.items.begin());
+  borrowed.take_dirs.erase(borrowed.take_dirs.begin());
+  const IdentityCheck id = CheckIdentities(s, borrowed);
+  std::printf("takes i and u: %d marker points in %d frames, %d more than 3 mm from their truth\n",
+              id.points, id.frames, id.wrong);
+  EXPECT_EQ(id.frames, 24);
+  EXPECT_GT(id.points, 24 * 15);
+  EXPECT_EQ(id.wrong, 0) << id.worst_where;
+  // Take a itself, from its own six clicks, is not this test's subject: on this fast take (the
+  // jaw opens in 12 frames) one point is on another bead (docs/tracking.md, Tracker: skin11's
+  // profile image on skin06's bead at frame 8); printed, not judged here.
+  const IdentityCheck own = CheckIdentities(s, *study_);
+  std::printf("all three takes: %d marker points, %d more than 3 mm from their truth (%s)\n",
+              own.points, own.wrong, own.worst_where.c_str());
+
+  const fs::path none = CopyDb("no-labels");
+  std::int64_t first = 0;
+  {
+    session::SessionStore n(none.string());
+    for (const auto& t : n.Takes()) n.SetTakeLabels(t.id, {});
+    first = n.Takes().front().id;
+  }
+  ExpectInputError(none, {"take " + std::to_string(first), "no initial labelling",
+                          "no take of the session has one"});
+  session::SessionStore n(none.string());
+  EXPECT_EQ(Count(n, "SELECT COUNT(*) FROM frame_results"), 0);
+}
+
 TEST_F(PipelineTest, CorruptDatabaseIsNamedAndLeftAlone) {
   const fs::path db = CopyDb("corrupt");
   {
