@@ -1,6 +1,7 @@
 // `artiface session ...`: create a session database, store its station files, calibration
 // sequence and takes, see where it stands, process it end to end (pipeline/process.h) and
 // export its table, markers (CSV, TRC) and report (HTML).
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -13,6 +14,7 @@
 #include "formats/table_io.h"
 #include "pipeline/assemble.h"
 #include "pipeline/export.h"
+#include "pipeline/labelling.h"
 #include "pipeline/process.h"
 #include "pipeline/station.h"
 #include "session/store.h"
@@ -35,8 +37,10 @@ std::unique_ptr<session::SessionStore> OpenExisting(const std::string& db) {
   }
 }
 
-// Reads a labelling CSV: marker,view,x,y (view: front, profile, 0 or 1).
-std::vector<session::MarkerLabel> ReadLabels(const std::string& path) {
+// Reads a labelling CSV: marker,view,x,y (view: front, profile, 0 or 1); `lines`, if given,
+// gets each click's line in the file.
+std::vector<session::MarkerLabel> ReadLabels(const std::string& path,
+                                             std::vector<int>* lines = nullptr) {
   const auto recs = formats::ParseCsv(ReadFile(path), path);
   if (recs.empty() || recs[0].fields.size() < 4 || recs[0].fields[0] != "marker")
     throw InputError(path + ":1: the header must be marker,view,x,y");
@@ -60,6 +64,7 @@ std::vector<session::MarkerLabel> ReadLabels(const std::string& path) {
       throw InputError(where + ": x and y must be numbers");
     }
     out.push_back(l);
+    if (lines) lines->push_back(static_cast<int>(recs[r].line));
   }
   return out;
 }
@@ -157,6 +162,43 @@ void RegisterSessionCommands(CLI::App& app) {
       if (!clicks.empty()) s->SetTakeLabels(id, clicks);
       std::printf("take %lld: item %s attempt %d, %d frames%s%s\n", static_cast<long long>(id), item->c_str(), attempt,
                   take.frame_count, reader.truncated() ? "; " : "", reader.truncated() ? reader.end_message().c_str() : "");
+    });
+  }
+  {
+    auto db = std::make_shared<std::string>();
+    auto take = std::make_shared<std::int64_t>(0);
+    auto labels = std::make_shared<std::string>();
+    auto discard = std::make_shared<bool>(false);
+    CLI::App* c = cmd->add_subcommand(
+        "set-labels",
+        "Replace the initial labelling of a take (clicks on its first frame's markers; ref1, ref2, ref3 in both "
+        "views suffice). A tracked take is set back to be tracked again: the next `session process` replaces its "
+        "results");
+    c->add_option("session,--db", *db, "Session database")->required();
+    c->add_option("--take", *take, "The take's id (`session status`, the Studio's Label page)")->required();
+    c->add_option("--labels", *labels,
+                  "CSV marker,view,x,y of clicks on the first frame's markers (view front or profile), as for "
+                  "add-take; each marker must be one of the session's bead layout, at most once per view")
+        ->required()
+        ->check(CLI::ExistingFile);
+    c->add_flag("--discard-edits", *discard,
+                "The take has corrections or accepted/rejected frames made on its tracked results: delete them "
+                "(tracking it again replaces those results). Without it such a take is refused, nothing written");
+    c->callback([db, take, labels, discard] {
+      std::vector<int> lines;
+      const std::vector<session::MarkerLabel> clicks = ReadLabels(*labels, &lines);
+      auto s = OpenExisting(*db);
+      const pipeline::RelabelResult r = pipeline::SetTakeLabelling(
+          *s, *db, *take, clicks, *discard, [&](size_t i) { return *labels + ":" + std::to_string(lines[i]); });
+      const std::string name = pipeline::TakeDisplayName(*s, *s->GetTake(*take));
+      std::printf("%s: %zu clicks stored (%s)\n", name.c_str(), clicks.size(),
+                  pipeline::ReferenceSummary(clicks).c_str());
+      if (r.retrack)
+        std::printf("%s had tracked results: the next `session process` tracks it again%s\n", name.c_str(),
+                    *discard ? (", " + std::to_string(r.discarded_corrections) + " correction(s) and " +
+                                std::to_string(r.discarded_validations) + " validation(s) deleted")
+                                   .c_str()
+                             : "");
     });
   }
   {

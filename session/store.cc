@@ -525,6 +525,41 @@ void SessionStore::SetTakeLabels(std::int64_t take_id, const std::vector<MarkerL
   t.Commit();
 }
 
+SessionStore::TakeEdits SessionStore::EditsOf(std::int64_t take_id) {
+  auto count = [&](const char* sql) {
+    Statement& s = db_.Prepare(sql);
+    s.Bind(1, take_id);
+    s.Step();
+    const int n = static_cast<int>(s.Int(0));
+    s.Reset();
+    return n;
+  };
+  TakeEdits e;
+  e.results = ResultCount(take_id);
+  e.corrections = count("SELECT COUNT(*) FROM corrections WHERE take_id = ?1 AND undone = 0");
+  e.validations =
+      count("SELECT COUNT(*) FROM validations WHERE take_id = ?1 AND state != 'unreviewed'");
+  return e;
+}
+
+bool SessionStore::RelabelTake(std::int64_t take_id, const std::vector<MarkerLabel>& labels,
+                               bool discard_edits) {
+  Transaction t(db_);
+  const std::optional<Take> take = GetTake(take_id);
+  if (!take) throw InputError("no take " + std::to_string(take_id) + " in the session");
+  db_.Prepare("DELETE FROM take_labels WHERE take_id = ?1").Bind(1, take_id).Run();
+  Statement& s = db_.Prepare("INSERT INTO take_labels(take_id, marker, view, x, y) VALUES (?1, ?2, ?3, ?4, ?5)");
+  for (const MarkerLabel& l : labels) s.Bind(1, take_id).Bind(2, l.marker).Bind(3, l.view).Bind(4, l.x).Bind(5, l.y).Run();
+  const bool reset = take->status == "tracked" || ResultCount(take_id) > 0;
+  if (reset && take->status != "recorded") SetTakeStatus(take_id, "recorded");
+  if (discard_edits) {
+    db_.Prepare("DELETE FROM corrections WHERE take_id = ?1").Bind(1, take_id).Run();
+    db_.Prepare("DELETE FROM validations WHERE take_id = ?1").Bind(1, take_id).Run();
+  }
+  t.Commit();
+  return reset;
+}
+
 std::vector<MarkerLabel> SessionStore::TakeLabels(std::int64_t take_id) {
   Statement& s = db_.Prepare("SELECT marker, view, x, y FROM take_labels WHERE take_id = ?1 ORDER BY marker, view");
   s.Bind(1, take_id);

@@ -153,6 +153,18 @@ class SessionStore {
   // Initial labelling of takes --------------------------------------------------------------
   void SetTakeLabels(std::int64_t take_id, const std::vector<MarkerLabel>& labels);
   std::vector<MarkerLabel> TakeLabels(std::int64_t take_id);
+  /// What tracking a take again would replace: its stored frame results, the corrections in
+  /// force (not undone) and the frames accepted or rejected (all made on those results).
+  struct TakeEdits {
+    int results = 0, corrections = 0, validations = 0;
+  };
+  TakeEdits EditsOf(std::int64_t take_id);
+  /// Replaces a take's labelling and, if the take is tracked or has results, sets its status
+  /// back to "recorded" (so that `session process` tracks it again); with `discard_edits` the
+  /// take's corrections (with their history) and validations are deleted too. One
+  /// transaction. Returns whether the status was set back.
+  bool RelabelTake(std::int64_t take_id, const std::vector<MarkerLabel>& labels,
+                   bool discard_edits);
 
   // Pipeline steps (resume) ----------------------------------------------------------------
   /// Records that a pipeline step finished (info: JSON); call inside the step's transaction.

@@ -155,6 +155,30 @@ TEST_P(Store, PipelineStepsLabelsAndResultsWithStatus) {
   const auto all = s.Results(id);
   ASSERT_EQ(all.size(), 2u);
   EXPECT_EQ(all[1].points, MakeResult(1, 2).points);
+
+  // A new labelling of the tracked take: without discarding, its corrections and validations
+  // stay and the status goes back to "recorded" (tracked again by the next processing).
+  const double moved[3] = {1, 2, 3};
+  s.CorrectPoint(id, 1, 0, moved);
+  s.SetValidation(id, 0, Validation::kAccepted);
+  SessionStore::TakeEdits e = s.EditsOf(id);
+  EXPECT_EQ(e.results, 2);
+  EXPECT_EQ(e.corrections, 1);
+  EXPECT_EQ(e.validations, 1);
+  EXPECT_TRUE(s.RelabelTake(id, {{"ref2", 1, 5, 6}}, /*discard_edits=*/false));
+  EXPECT_EQ(s.GetTake(id)->status, "recorded");
+  ASSERT_EQ(s.TakeLabels(id).size(), 1u);
+  EXPECT_EQ(s.TakeLabels(id)[0].marker, "ref2");
+  EXPECT_EQ(s.EditsOf(id).corrections, 1);
+  // Discarding deletes both, in the same transaction as the labels.
+  EXPECT_TRUE(s.RelabelTake(id, {{"ref3", 0, 7, 8}}, /*discard_edits=*/true));
+  e = s.EditsOf(id);
+  EXPECT_EQ(e.corrections, 0);
+  EXPECT_EQ(e.validations, 0);
+  EXPECT_EQ(e.results, 2);
+  EXPECT_TRUE(s.Corrections(id).empty());
+  EXPECT_EQ(s.GetValidation(id, 0), Validation::kUnreviewed);
+  EXPECT_THROW(s.RelabelTake(id + 100, {}, false), InputError);
 }
 
 INSTANTIATE_TEST_SUITE_P(MemoryAndDisk, Store, ::testing::Values(false, true),
