@@ -15,6 +15,7 @@
 #include <QLabel>
 #include <QLineEdit>
 #include <QListWidget>
+#include <QMessageBox>
 #include <QMouseEvent>
 #include <QPainter>
 #include <QPainterPath>
@@ -24,6 +25,8 @@
 
 #include "capture/recording.h"
 #include "gui/image_convert.h"
+#include "pipeline/labelling.h"
+#include "util/error.h"
 
 namespace artiface::gui {
 
@@ -246,6 +249,33 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
        std::initializer_list<QWidget*>{accept, reason_, reject, undo, redo, rep, flagged_box_})
     actions->addWidget(w);
   centre->addLayout(actions);
+  validation_widgets_ = {scrub_,  relabel, swap, other_point_, accept,
+                         reason_, reject,  rep,  flagged_box_};
+  // The initial labelling: clicks on the markers of the take's first frame.
+  auto* labelling_row = new QHBoxLayout;
+  labelling_button_ = new QPushButton(tr("Initial labelling"));
+  labelling_button_->setCheckable(true);
+  labelling_button_->setToolTip(
+      tr("Click the markers of the take's first frame: ref1, ref2, ref3 in both views (six "
+         "clicks) label a take; more markers may be clicked"));
+  labelling_panel_ = new QWidget;
+  auto* panel = new QHBoxLayout(labelling_panel_);
+  panel->setContentsMargins(0, 0, 0, 0);
+  marker_choice_ = new QComboBox;
+  marker_choice_->setMinimumContentsLength(8);
+  auto* remove_click = new QPushButton(tr("Remove click"));
+  auto* save_labels = new QPushButton(tr("Save labelling"));
+  panel->addWidget(new QLabel(tr("Marker")));
+  panel->addWidget(marker_choice_);
+  panel->addWidget(remove_click);
+  panel->addWidget(save_labels);
+  labelling_info_ = new QLabel;
+  labelling_info_->setWordWrap(true);
+  labelling_row->addWidget(labelling_button_);
+  labelling_row->addWidget(labelling_panel_);
+  labelling_row->addWidget(labelling_info_, 1);
+  labelling_panel_->setVisible(false);
+  centre->addLayout(labelling_row);
   body->addLayout(centre, 1);
   top->addLayout(body, 1);
 
@@ -271,11 +301,33 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
   connect(redo, &QPushButton::clicked, this, &LabelPage::Redo);
   connect(rep, &QPushButton::clicked, this, &LabelPage::ChooseRepresentative);
   connect(flagged_box_, &QCheckBox::toggled, this, &LabelPage::SetFlaggedOnly);
-  connect(view_, &FrameView::PointSelected, this, &LabelPage::SelectPoint);
+  connect(view_, &FrameView::PointSelected, this, [this](int k) {
+    if (labelling_) {
+      selected_click_ = k;
+      UpdateLabellingInfo();
+    } else {
+      SelectPoint(k);
+    }
+  });
   connect(view_, &FrameView::PointDragged, this, [this](int k, int v, double x, double y) {
+    if (labelling_) {
+      MoveClick(k, {x, y});
+      return;
+    }
     const QString err = MovePoint(k, static_cast<calib::View>(v), {x, y});
     if (!err.isEmpty()) point_info_->setText(err);
   });
+  connect(view_, &FrameView::ImageClicked, this, [this](double x, double y) {
+    if (labelling_) ClickAt({x, y});
+  });
+  connect(labelling_button_, &QPushButton::toggled, this, [this](bool on) {
+    if (on != labelling_) {
+      const QString err = SetLabellingMode(on);
+      if (!err.isEmpty()) info_->setText(err);
+    }
+  });
+  connect(remove_click, &QPushButton::clicked, this, [this] { RemoveClick(selected_click_); });
+  connect(save_labels, &QPushButton::clicked, this, [this] { SaveLabelling(); });
   connect(relabel, &QPushButton::clicked, this, [this] {
     const QString err = Relabel(selected_, other_point_->currentIndex());
     if (!err.isEmpty()) point_info_->setText(err);
@@ -302,6 +354,26 @@ QString LabelPage::OpenSession(const QString& path) {
   other_point_->clear();
   for (const std::string& n : geometry_.point_names)
     other_point_->addItem(QString::fromStdString(n));
+  marker_choice_->clear();
+  QString layout_problem;
+  std::vector<std::string> markers;
+  try {
+    if (const auto layout = store_->StationFile("bead_layout"))
+      markers =
+          pipeline::LabellingMarkers(*layout, path.toStdString() + ": station file 'bead_layout'");
+    else
+      layout_problem =
+          tr("the session has no bead layout (station file bead_layout): only the "
+             "references can be clicked");
+  } catch (const std::exception& e) {
+    layout_problem = QString::fromStdString(e.what());
+  }
+  if (markers.empty())
+    markers.assign(pipeline::kReferenceMarkers.begin(), pipeline::kReferenceMarkers.end());
+  for (const std::string& n : markers) marker_choice_->addItem(QString::fromStdString(n));
+  marker_choice_->setToolTip(layout_problem);
+  clicks_.clear();
+  clicks_unsaved_ = false;
   take_list_->blockSignals(true);
   take_list_->clear();
   std::map<std::int64_t, std::string> codes;
@@ -324,6 +396,13 @@ QString LabelPage::OpenSession(const QString& path) {
 
 QString LabelPage::SelectTake(int k) {
   if (!store_ || k < 0 || k >= num_takes()) return tr("no such take");
+  if (labelling_ && clicks_unsaved_ && k != take_ &&
+      !Confirm(tr("The clicks of this take are not saved. Discard them?"))) {
+    take_list_->blockSignals(true);
+    take_list_->setCurrentRow(take_);
+    take_list_->blockSignals(false);
+    return tr("the clicks are not saved: stayed on this take");
+  }
   const session::Take& t = takes_[static_cast<size_t>(k)];
   try {
     auto reader = std::make_unique<capture::RecordingReader>(t.video_path);
@@ -339,6 +418,7 @@ QString LabelPage::SelectTake(int k) {
   take_list_->setCurrentRow(k);
   take_list_->blockSignals(false);
   flagged_ = store_->FlaggedFrames(t.id);
+  LoadClicks();
   scrub_->blockSignals(true);
   scrub_->setRange(0, std::max(0, frame_count() - 1));
   scrub_->blockSignals(false);
@@ -352,6 +432,7 @@ double LabelPage::GoToFrame(int index) {
   QElapsedTimer timer;
   timer.start();
   if (!reader_ || frame_count() == 0) return 0;
+  if (labelling_) index = 0;  // the labelling is made on the first frame
   frame_ = std::clamp(index, 0, frame_count() - 1);
   try {
     view_->SetFrame(ToQImage(reader_->ReadAt(frame_).image));
@@ -370,6 +451,10 @@ double LabelPage::GoToFrame(int index) {
 }
 
 void LabelPage::UpdateOverlay() {
+  if (labelling_) {
+    ShowClicks();
+    return;
+  }
   pose_.reset();
   if (result_) pose_ = PoseFromQuality(result_->quality_json);
   if (result_ && pose_)
@@ -419,7 +504,7 @@ void LabelPage::Push(const Edit& d) {
 }
 
 void LabelPage::Accept() {
-  if (!store_ || take_ < 0) return;
+  if (!store_ || take_ < 0 || labelling_) return;
   Edit d{take_id(),
          frame_,
          true,
@@ -435,6 +520,7 @@ void LabelPage::Accept() {
 
 QString LabelPage::Reject(const QString& reason) {
   if (!store_ || take_ < 0) return tr("no frame");
+  if (labelling_) return tr("leave the initial labelling to validate frames");
   const QString why = reason.isEmpty() ? reason_->text().trimmed() : reason;
   if (why.isEmpty()) {
     info_->setText(tr("Type a reason for the rejection first."));
@@ -564,6 +650,13 @@ QString LabelPage::Swap(int a, int b) {
 
 void LabelPage::UpdateInfo() {
   if (!store_ || take_ < 0) return;
+  if (labelling_) {
+    info_->setText(
+        tr("initial labelling of frame 1: click the chosen marker in its view; drag "
+           "a click to move it"));
+    UpdateLabellingInfo();
+    return;
+  }
   const session::Validation v = current_validation();
   QString text =
       tr("frame %1 / %2: %3").arg(frame_ + 1).arg(frame_count()).arg(session::ValidationName(v));
@@ -582,6 +675,245 @@ void LabelPage::UpdateInfo() {
 }
 
 QString LabelPage::status() const { return info_->text(); }
+
+// ---------------------------------------------------------------------------------------
+// Initial labelling
+
+bool LabelPage::Confirm(const QString& question) {
+  if (confirm_) return confirm_(question);
+  return QMessageBox::question(this, tr("Initial labelling"), question,
+                               QMessageBox::Yes | QMessageBox::No,
+                               QMessageBox::No) == QMessageBox::Yes;
+}
+
+void LabelPage::LoadClicks() {
+  clicks_ =
+      store_ && take_ >= 0 ? store_->TakeLabels(take_id()) : std::vector<session::MarkerLabel>{};
+  clicks_unsaved_ = false;
+  selected_click_ = -1;
+  // The first reference not clicked in the front view, else in the profile view.
+  for (int v = 0; v < 2; ++v)
+    for (const char* ref : pipeline::kReferenceMarkers)
+      if (std::none_of(clicks_.begin(), clicks_.end(), [&](const session::MarkerLabel& l) {
+            return l.marker == ref && l.view == v;
+          })) {
+        ChooseMarker(QString::fromLatin1(ref));
+        return;
+      }
+  ChooseMarker(QStringLiteral("ref1"));
+}
+
+QString LabelPage::SetLabellingMode(bool on) {
+  if (on && (!store_ || take_ < 0 || !reader_)) {
+    labelling_button_->blockSignals(true);
+    labelling_button_->setChecked(false);
+    labelling_button_->blockSignals(false);
+    return tr("open a session and select a take first");
+  }
+  if (!on && labelling_ && clicks_unsaved_ &&
+      !Confirm(tr("The clicks of this take are not saved. Discard them?"))) {
+    labelling_button_->blockSignals(true);
+    labelling_button_->setChecked(true);
+    labelling_button_->blockSignals(false);
+    return tr("the clicks are not saved: still labelling");
+  }
+  labelling_ = on;
+  labelling_button_->blockSignals(true);
+  labelling_button_->setChecked(on);
+  labelling_button_->blockSignals(false);
+  labelling_panel_->setVisible(on);
+  for (QWidget* w : validation_widgets_) w->setEnabled(!on);
+  LoadClicks();
+  selected_ = -1;
+  if (!on) labelling_info_->clear();
+  GoToFrame(on ? 0 : frame_);
+  return {};
+}
+
+QString LabelPage::chosen_marker() const { return marker_choice_->currentText(); }
+
+QStringList LabelPage::labelling_markers() const {
+  QStringList out;
+  for (int i = 0; i < marker_choice_->count(); ++i) out << marker_choice_->itemText(i);
+  return out;
+}
+
+void LabelPage::ChooseMarker(const QString& name) {
+  const int i = marker_choice_->findText(name);
+  if (i >= 0) marker_choice_->setCurrentIndex(i);
+}
+
+void LabelPage::ShowClicks() {
+  std::vector<OverlayPoint> pts;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (const session::MarkerLabel& l : clicks_) {
+    OverlayPoint p;
+    p.name = l.marker;
+    p.head_mm = Eigen::Vector3d(nan, nan, nan);
+    p.px[static_cast<size_t>(l.view)] = Eigen::Vector2d(l.x, l.y);
+    pts.push_back(p);
+  }
+  view_->SetPoints(std::move(pts));
+  view_->SetSelected(selected_click_);
+  UpdateLabellingInfo();
+}
+
+QString LabelPage::labelling_summary() const { return labelling_info_->text(); }
+
+void LabelPage::UpdateLabellingInfo() {
+  if (!labelling_ || !store_ || take_ < 0) return;
+  QString text = QString::fromStdString(pipeline::ReferenceSummary(clicks_));
+  text += tr("; %1 clicks").arg(clicks_.size());
+  if (clicks_unsaved_) text += tr(", not saved");
+  if (selected_click_ >= 0 && selected_click_ < static_cast<int>(clicks_.size())) {
+    const session::MarkerLabel& l = clicks_[static_cast<size_t>(selected_click_)];
+    text += tr("; selected %1 (%2, %3, %4)")
+                .arg(QString::fromStdString(l.marker))
+                .arg(calib::ViewName(static_cast<calib::View>(l.view)))
+                .arg(l.x, 0, 'f', 1)
+                .arg(l.y, 0, 'f', 1);
+  }
+  const std::optional<session::Take> t = store_->GetTake(take_id());
+  if (t && (t->status == "tracked" || store_->ResultCount(take_id()) > 0))
+    text +=
+        tr(". This take has tracked results: saving a labelling sets it to be tracked "
+           "again, and the next processing replaces its results");
+  labelling_info_->setText(text);
+}
+
+QString LabelPage::ClickAt(const Eigen::Vector2d& px) {
+  if (!labelling_) return tr("not in the initial labelling");
+  const std::optional<calib::View> view = view_->ViewAt(px);
+  if (!view) {
+    info_->setText(geometry_.regions.empty()
+                       ? tr("the session has no view regions (station file rig): no click stored")
+                       : tr("(%1, %2) is outside both view regions: no click stored")
+                             .arg(px.x(), 0, 'f', 1)
+                             .arg(px.y(), 0, 'f', 1));
+    return info_->text();
+  }
+  const QString marker = chosen_marker();
+  if (marker.isEmpty()) return tr("no marker chosen");
+  const int v = static_cast<int>(*view);
+  const std::string name = marker.toStdString();
+  auto same = [&](const session::MarkerLabel& l) { return l.marker == name && l.view == v; };
+  auto it = std::find_if(clicks_.begin(), clicks_.end(), same);
+  if (it != clicks_.end()) {
+    it->x = px.x();
+    it->y = px.y();
+  } else {
+    clicks_.push_back({name, v, px.x(), px.y()});
+    it = clicks_.end() - 1;
+  }
+  selected_click_ = static_cast<int>(it - clicks_.begin());
+  clicks_unsaved_ = true;
+  info_->setText(tr("%1 clicked in the %2 view at (%3, %4)")
+                     .arg(marker)
+                     .arg(calib::ViewName(*view))
+                     .arg(px.x(), 0, 'f', 1)
+                     .arg(px.y(), 0, 'f', 1));
+  // The next reference not clicked in this view, else in the other one.
+  bool chosen = false;
+  for (int w : {v, 1 - v}) {
+    for (const char* ref : pipeline::kReferenceMarkers)
+      if (std::none_of(clicks_.begin(), clicks_.end(), [&](const session::MarkerLabel& l) {
+            return l.marker == ref && l.view == w;
+          })) {
+        ChooseMarker(QString::fromLatin1(ref));
+        chosen = true;
+        break;
+      }
+    if (chosen) break;
+  }
+  ShowClicks();
+  return {};
+}
+
+QString LabelPage::MoveClick(int index, const Eigen::Vector2d& px) {
+  if (!labelling_ || index < 0 || index >= static_cast<int>(clicks_.size()))
+    return tr("no such click");
+  session::MarkerLabel& l = clicks_[static_cast<size_t>(index)];
+  const std::optional<calib::View> view = view_->ViewAt(px);
+  if (!view || static_cast<int>(*view) != l.view) {
+    info_->setText(tr("a click stays in its view's region (%1): not moved")
+                       .arg(calib::ViewName(static_cast<calib::View>(l.view))));
+    ShowClicks();
+    return info_->text();
+  }
+  l.x = px.x();
+  l.y = px.y();
+  selected_click_ = index;
+  clicks_unsaved_ = true;
+  info_->setText(tr("%1 moved to (%2, %3)")
+                     .arg(QString::fromStdString(l.marker))
+                     .arg(px.x(), 0, 'f', 1)
+                     .arg(px.y(), 0, 'f', 1));
+  ShowClicks();
+  return {};
+}
+
+QString LabelPage::RemoveClick(int index) {
+  if (!labelling_ || index < 0 || index >= static_cast<int>(clicks_.size())) {
+    info_->setText(tr("select a click to remove first"));
+    return info_->text();
+  }
+  const session::MarkerLabel l = clicks_[static_cast<size_t>(index)];
+  clicks_.erase(clicks_.begin() + index);
+  selected_click_ = -1;
+  clicks_unsaved_ = true;
+  ChooseMarker(QString::fromStdString(l.marker));
+  info_->setText(tr("%1's click in the %2 view removed")
+                     .arg(QString::fromStdString(l.marker))
+                     .arg(calib::ViewName(static_cast<calib::View>(l.view))));
+  ShowClicks();
+  return {};
+}
+
+QString LabelPage::SaveLabelling() {
+  if (!labelling_ || !store_ || take_ < 0) return tr("not in the initial labelling");
+  const session::Take& t = takes_[static_cast<size_t>(take_)];
+  const std::string db = db_path_->text().toStdString();
+  bool discard = false;
+  const session::SessionStore::TakeEdits e = store_->EditsOf(t.id);
+  const std::optional<session::Take> now = store_->GetTake(t.id);
+  const bool tracked = e.results > 0 || (now && now->status == "tracked");
+  if (tracked && (e.corrections > 0 || e.validations > 0)) {
+    if (!Confirm(tr("This take has %1 correction(s) and %2 accepted or rejected frame(s), made "
+                    "on its tracked results. Saving the labelling sets it to be tracked again: "
+                    "the next processing replaces its results, and the corrections and "
+                    "validations are deleted. Save?")
+                     .arg(e.corrections)
+                     .arg(e.validations))) {
+      info_->setText(tr("not saved: the corrections and validations are kept"));
+      return info_->text();
+    }
+    discard = true;
+  }
+  pipeline::RelabelResult r;
+  try {
+    r = pipeline::SetTakeLabelling(*store_, db, t.id, clicks_, discard);
+  } catch (const std::exception& ex) {
+    info_->setText(tr("not saved: %1").arg(QString::fromStdString(ex.what())));
+    return info_->text();
+  }
+  takes_ = store_->Takes();
+  clicks_unsaved_ = false;
+  // The corrections, if any were deleted, have no undo any more.
+  if (discard) {
+    auto gone = [&](const Edit& d) { return d.take_id == t.id; };
+    undo_.erase(std::remove_if(undo_.begin(), undo_.end(), gone), undo_.end());
+    redo_.erase(std::remove_if(redo_.begin(), redo_.end(), gone), redo_.end());
+  }
+  QString text = tr("labelling saved: %1 clicks").arg(clicks_.size());
+  if (r.retrack) text += tr("; the take will be tracked again by the next processing");
+  if (discard)
+    text += tr(" (%1 correction(s) and %2 validation(s) deleted)")
+                .arg(r.discarded_corrections)
+                .arg(r.discarded_validations);
+  info_->setText(text);
+  UpdateLabellingInfo();
+  return {};
+}
 
 void LabelPage::keyPressEvent(QKeyEvent* e) {
   if (e->matches(QKeySequence::Undo)) {

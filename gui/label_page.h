@@ -4,13 +4,20 @@
 // arrows to step; Ctrl+Z / Ctrl+Shift+Z), filter to flagged frames, choose an item's
 // representative frame. Every edit is written to the session database at once, so it
 // survives a crash; undo and redo go through the database too.
+// The initial labelling mode shows a take's first frame and its clicks (session take_labels):
+// click the chosen marker in a view (the references ref1..ref3 in both views, six clicks,
+// label a take), drag or remove a click, and save (pipeline/labelling.h), which sets a
+// tracked take back to be tracked again, asking first if that replaces corrections or
+// validations.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <optional>
 #include <vector>
 
 #include <QImage>
+#include <QStringList>
 #include <QWidget>
 
 #include "calib/camera.h"
@@ -22,6 +29,7 @@ class QComboBox;
 class QLabel;
 class QLineEdit;
 class QListWidget;
+class QPushButton;
 class QSlider;
 
 namespace artiface::capture {
@@ -150,6 +158,35 @@ class LabelPage : public QWidget {
   int selected_point() const { return selected_; }
   void SelectPoint(int point);
 
+  // Initial labelling ----------------------------------------------------------------------
+  /// Enters (shows frame 0 and the take's stored clicks) or leaves the initial labelling mode
+  /// of the selected take; leaving with unsaved clicks asks first. Error or empty.
+  QString SetLabellingMode(bool on);
+  bool labelling() const { return labelling_; }
+  /// The marker the next click places (the layout's markers, the references first).
+  QString chosen_marker() const;
+  QStringList labelling_markers() const;
+  void ChooseMarker(const QString& name);
+  /// Places the chosen marker's click at image position `px` in the view whose region holds
+  /// it (replacing its click in that view) and chooses the next reference not clicked in
+  /// that view. Outside both regions nothing is placed: the message, also in the status line.
+  QString ClickAt(const Eigen::Vector2d& px);
+  /// Moves click `index` (of clicks()) to `px`, which must stay in its view's region.
+  QString MoveClick(int index, const Eigen::Vector2d& px);
+  QString RemoveClick(int index);
+  /// The clicks shown (saved or not), and whether some are not saved.
+  const std::vector<session::MarkerLabel>& clicks() const { return clicks_; }
+  bool clicks_unsaved() const { return clicks_unsaved_; }
+  int selected_click() const { return selected_click_; }
+  /// "ref1 ref2 ref3: front 3/3, profile 2/3" and what saving will do.
+  QString labelling_summary() const;
+  /// Writes the clicks (SetTakeLabels in one transaction); a tracked take is set back to be
+  /// tracked again; if that replaces corrections or validations, asks first and, refused,
+  /// writes nothing. Error (or the refusal) or empty.
+  QString SaveLabelling();
+  /// The yes/no question asked before an edit is lost (a dialog; tests set their own).
+  void SetConfirm(std::function<bool(const QString&)> confirm) { confirm_ = std::move(confirm); }
+
  protected:
   void keyPressEvent(QKeyEvent* event) override;
 
@@ -167,6 +204,10 @@ class LabelPage : public QWidget {
   void UpdateInfo();
   void UpdateOverlay();
   QString Correct(const std::vector<std::pair<int, Eigen::Vector3d>>& moves);
+  void ShowClicks();
+  void UpdateLabellingInfo();
+  void LoadClicks();
+  bool Confirm(const QString& question);
 
   std::unique_ptr<session::SessionStore> store_;
   std::vector<session::Take> takes_;
@@ -181,6 +222,11 @@ class LabelPage : public QWidget {
   std::optional<calib::Rigid3> pose_;
   int selected_ = -1;
   QString last_error_;
+  bool labelling_ = false;
+  std::vector<session::MarkerLabel> clicks_;
+  bool clicks_unsaved_ = false;
+  int selected_click_ = -1;
+  std::function<bool(const QString&)> confirm_;
 
   QLineEdit* db_path_;
   QListWidget* take_list_;
@@ -191,6 +237,11 @@ class LabelPage : public QWidget {
   QLineEdit* reason_;
   QCheckBox* flagged_box_;
   QComboBox* other_point_;
+  QPushButton* labelling_button_;
+  QWidget* labelling_panel_;
+  QComboBox* marker_choice_;
+  QLabel* labelling_info_;
+  std::vector<QWidget*> validation_widgets_;
 };
 
 }  // namespace artiface::gui

@@ -38,3 +38,4 @@ if(ARTIFACE_WITH_ARAVIS)
   artiface_gui_test(record_camera record_camera_test.cc Artiface::session Artiface::capture
     Artiface::synth)
 endif()
+artiface_gui_test(label_initial label_initial_test.cc Artiface::synth Artiface::session Artiface::pipeline)
