@@ -249,8 +249,8 @@ LabelPage::LabelPage(QWidget* parent) : QWidget(parent) {
        std::initializer_list<QWidget*>{accept, reason_, reject, undo, redo, rep, flagged_box_})
     actions->addWidget(w);
   centre->addLayout(actions);
-  validation_widgets_ = {scrub_,  relabel, swap, other_point_, accept,
-                         reason_, reject,  rep,  flagged_box_};
+  validation_widgets_ = {scrub_, relabel, swap, other_point_, accept,      reason_,
+                         reject, undo,    redo, rep,          flagged_box_};
   // The initial labelling: clicks on the markers of the take's first frame.
   auto* labelling_row = new QHBoxLayout;
   labelling_button_ = new QPushButton(tr("Initial labelling"));
@@ -542,7 +542,7 @@ QString LabelPage::Reject(const QString& reason) {
 }
 
 bool LabelPage::Undo() {
-  if (undo_.empty()) return false;
+  if (undo_.empty() || labelling_) return false;
   const Edit d = undo_.back();
   undo_.pop_back();
   Apply(d, false);
@@ -552,7 +552,7 @@ bool LabelPage::Undo() {
 }
 
 bool LabelPage::Redo() {
-  if (redo_.empty()) return false;
+  if (redo_.empty() || labelling_) return false;
   const Edit d = redo_.back();
   redo_.pop_back();
   Apply(d, true);
@@ -916,7 +916,9 @@ QString LabelPage::SaveLabelling() {
 }
 
 void LabelPage::keyPressEvent(QKeyEvent* e) {
-  if (e->matches(QKeySequence::Undo)) {
+  if (labelling_ && (e->key() == Qt::Key_Delete || e->key() == Qt::Key_Backspace)) {
+    RemoveClick(selected_click_);
+  } else if (e->matches(QKeySequence::Undo)) {
     Undo();
   } else if (e->matches(QKeySequence::Redo)) {
     Redo();

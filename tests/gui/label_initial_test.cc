@@ -17,6 +17,7 @@
 #include "calib/rig_io.h"
 #include "gui/label_page.h"
 #include "pipeline/labelling.h"
+#include "screenshot_check.h"
 #include "session/store.h"
 #include "synth/ground_truth.h"
 #include "synth/session_writer.h"
@@ -178,7 +179,7 @@ class LabelInitialTest : public QObject {
     QVERIFY2(page.status().contains("stays in its view's region"), qPrintable(page.status()));
     // Remove it (selected by the drag): ref2 is chosen again; click it where it is.
     QCOMPARE(page.clicks()[static_cast<size_t>(page.selected_click())].marker, std::string("ref2"));
-    QVERIFY(page.RemoveClick(page.selected_click()).isEmpty());
+    QTest::keyClick(&page, Qt::Key_Delete);  // the Delete key removes the selected click
     QCOMPARE(page.clicks().size(), size_t{5});
     QVERIFY(!Find(page.clicks(), "ref2", 0));
     QVERIFY(page.labelling_summary().contains("front 2/3, profile 3/3; warning"));
@@ -206,6 +207,15 @@ class LabelInitialTest : public QObject {
     QCOMPARE(page.clicks().size(), size_t{6});
     QCOMPARE(page.view()->points().size(), size_t{6});
     QCOMPARE(page.view()->points()[0].name, std::string("ref1"));
+    // The page in the labelling mode: not blank, nothing clipped.
+    QApplication::processEvents();
+    const QImage shot = page.grab().toImage();
+    const QString problem = testing::CheckScreenshot(shot, &page);
+    QVERIFY2(problem.isEmpty(), qPrintable(problem));
+    const fs::path shots = fs::path(ARTIFACE_BINARY_DIR) / "screenshots";
+    fs::create_directories(shots);
+    QVERIFY(
+        shot.save(QString::fromStdString((shots / testing::ShotName("label-initial")).string())));
   }
 
   void SavingOnATrackedTakeTracksItAgain() {
