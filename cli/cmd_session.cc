@@ -79,7 +79,7 @@ void PrintProcessReport(const pipeline::ProcessReport& r) {
 }  // namespace
 
 void RegisterSessionCommands(CLI::App& app) {
-  CLI::App* cmd = app.add_subcommand("session", "Session databases: create, station files, calibration sequence, takes, status, process, export");
+  CLI::App* cmd = app.add_subcommand("session", "Session databases: create, station files, calibration sequence, takes and their labelling, status, process, export");
   cmd->require_subcommand(1);
 
   {

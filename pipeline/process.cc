@@ -112,9 +112,10 @@ void CheckInputs(SessionStore& s, const std::string& db_path) {
                        " changed since it was added (content hash " + t.content_hash + ", now " +
                        h + "); nothing was processed");
     if (t.status != "tracked" && s.TakeLabels(t.id).empty())
-      throw InputError(name +
-                       ": no initial labelling (clicks on the first frame's markers; `session "
-                       "add-take --labels`)");
+      throw InputError(
+          name +
+          ": no initial labelling (clicks on the first frame's markers: `session set-labels`, "
+          "`session add-take --labels` or the Studio's Label page)");
   }
 }
 
