@@ -52,7 +52,8 @@ class LabelInitialTest : public QObject {
   Q_OBJECT
 
  private:
-  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" / "gui-label-initial";
+  fs::path dir_ = fs::path(ARTIFACE_BINARY_DIR) / "test-scratch" /
+                  ("gui-label-initial" + testing::ScaleSuffix());  // one per run
   std::string db_;
   std::int64_t take_ = 0;
   // The references' true image positions in frame 0, by (marker, view).
