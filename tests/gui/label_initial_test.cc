@@ -276,10 +276,16 @@ class LabelInitialTest : public QObject {
       QCOMPARE(now.size(), before.size());
       QCOMPARE(Find(now, "ref1", 0)->x, Find(before, "ref1", 0)->x);
     }
+    // Leaving the mode with the clicks unsaved asks too; refused, the page stays.
+    QVERIFY(!page.SetLabellingMode(false).isEmpty());
+    QCOMPARE(questions.size(), 2);
+    QVERIFY(questions[1].contains("not saved"));
+    QVERIFY(page.labelling());
+    QVERIFY(page.clicks_unsaved());
     // Confirmed: stored, set back, the edits deleted with it.
     answer = true;
     QCOMPARE(page.SaveLabelling(), QString());
-    QCOMPARE(questions.size(), 2);
+    QCOMPARE(questions.size(), 3);
     {
       session::SessionStore s(db_);
       QCOMPARE(s.GetTake(take_)->status, std::string("recorded"));
