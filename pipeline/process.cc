@@ -122,7 +122,8 @@ void CheckInputs(SessionStore& s, const std::string& db_path) {
         throw InputError(TakeName(s, t) +
                          ": no initial labelling, and no take of the session has one (clicks on "
                          "the first frame's markers, the three references in both views "
-                         "suffice; `session add-take --labels`)");
+                         "suffice: `session set-labels`, `session add-take --labels` or the "
+                         "Studio's Label page)");
 }
 
 // The initial labelling a take is tracked from: its own, else the references' clicks of the
