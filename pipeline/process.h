@@ -40,7 +40,7 @@ struct ProcessReport {
   /// In this call: frames without the splint's jaw pose whose incisor, JawHei and JawAdv the
   /// station's incisor predictor gave (station file "incisor_predictor").
   int frames_with_predicted_incisor = 0;
-  double seconds_decoding = 0, seconds_tracking = 0;                    ///< summed over the workers
+  double seconds_decoding = 0, seconds_tracking = 0;  ///< summed over the workers
   /// Summed over the workers: time waiting for a decoded frame (TakeTrackingSummary).
   double seconds_waiting = 0;
   std::vector<std::string>
@@ -52,8 +52,9 @@ struct ProcessReport {
 /// file, take or frame for: a missing database, a corrupt one (it is not modified), a
 /// missing station file or calibration, an incisor predictor that does not bind to the bead
 /// layout (before any work), a take whose video is missing or changed since it
-/// was added, a take with no labelling, a full disk (what was committed stays; the file
-/// stays readable), and Cancelled if `job` is cancelled.
+/// was added, a session none of whose takes has a labelling (a take without
+/// its own is tracked from the references' clicks of the nearest labelled take), a full disk (what
+/// was committed stays; the file stays readable), and Cancelled if `job` is cancelled.
 ProcessReport ProcessSession(const std::string& db_path, const ProcessOptions& options,
                              const JobContext& job = {});
 
