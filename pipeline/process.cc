@@ -127,7 +127,7 @@ void CheckInputs(SessionStore& s, const std::string& db_path) {
 }
 
 // The initial labelling a take is tracked from: its own, else the references' clicks of the
-// nearest labelled take before it (else after it) in the session's order. The speaker sits
+// nearest labelled take in the session's order (the earlier one of two as near). The speaker sits
 // where they sat: the references are then found within the re-acquisition radius, and the
 // tracker finds the other markers from them (a take whose head moved more is reported by
 // TrackTakes: few frames with a head frame). `from` gets that take's name, empty for its own.

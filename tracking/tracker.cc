@@ -817,7 +817,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (g.jaw_valid) {
         head = g.head_from_splint * m.rest_mm;
       } else if (by_colour[0] || by_colour[1]) {
-        head = jaw_then * m.rest_mm;  // the last jaw pose (placed by colour below)
+        head = jaw_then * m.rest_mm;  // the last jaw pose, or rest (placed by colour below)
       } else if (tracks_[i].head_mm) {
         head = *tracks_[i].head_mm;
       } else {

@@ -136,7 +136,9 @@ class Tracker {
   /// approximate image per view (within the reacquire radius). The head pose (and the jaw
   /// pose) is fitted to the labelled references (splint markers) when they are labelled in
   /// both views, replacing the initial head pose. Without it, the cold start projects the
-  /// layout at the initial head pose.
+  /// layout at the initial head pose. The three references in both views suffice: the skin
+  /// markers not labelled are grown out from them (TrackerOptions::grow_unlabelled), the
+  /// splint is found by its colour's pattern around its rest pose.
   void SetInitialImages(const std::vector<MarkerImages>& images);
 
   /// Tracks one BGR frame (CV_8UC3, the cameras' size). Throws InputError naming the frame
