@@ -42,6 +42,35 @@ std::optional<Eigen::Vector3d> AtDepthOnRay(const calib::ViewCamera& camera,
   return Eigen::Vector3d(r.transpose() * (Eigen::Vector3d(n.x() * z, n.y() * z, z) - t));
 }
 
+// The point of view `camera`'s ray through `px` nearest to the line through `from_world`
+// along `along_world`, if the two are well apart in direction (sine of their angle at least
+// `min_sine`) and the point on the line lies within `s_range` times `along_world` of
+// `from_world`.
+std::optional<Eigen::Vector3d> OnRayNearestToLine(const calib::ViewCamera& camera,
+                                                  const Eigen::Vector2d& px,
+                                                  const Eigen::Vector3d& from_world,
+                                                  const Eigen::Vector3d& along_world,
+                                                  double min_sine, std::array<double, 2> s_range) {
+  const Eigen::Matrix3d r = camera.cam_from_world.leftCols<3>();
+  const Eigen::Vector3d t = camera.cam_from_world.col(3);
+  const Eigen::Vector2d n = calib::NormalisedFromPixel(camera, px);
+  const Eigen::Vector3d o = -r.transpose() * t;  // the centre
+  const Eigen::Vector3d u = (r.transpose() * Eigen::Vector3d(n.x(), n.y(), 1.0)).normalized();
+  const double len = along_world.norm();
+  if (!(len > 0)) return std::nullopt;
+  const Eigen::Vector3d d = along_world / len;
+  const double c = u.dot(d);
+  const double sine2 = 1 - c * c;
+  if (sine2 < min_sine * min_sine) return std::nullopt;
+  // Closest points o + a u and from + b d: a - c b = u.(from - o), c a - b = d.(from - o).
+  const Eigen::Vector3d w = from_world - o;
+  const double p = u.dot(w), q = d.dot(w);
+  const double a = (p - c * q) / sine2;
+  const double b = (c * p - q) / sine2;
+  if (!(a > 0) || b < s_range[0] * len || b > s_range[1] * len) return std::nullopt;
+  return Eigen::Vector3d(o + a * u);
+}
+
 }  // namespace
 
 bool MarkerFlags::MissingIn(int view) const {
@@ -144,8 +173,23 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
     const size_t v = in0 ? 0 : 1;
     const MarkerTrack& t = tracks_[i];
     const Eigen::Vector3d guess = t.placed_mm ? *t.placed_mm : layout_.markers[i].rest_mm;
-    const std::optional<Eigen::Vector3d> world =
-        AtDepthOnRay(cameras_[v], *images[i].image_px[v], g.world_from_head * guess);
+    std::optional<Eigen::Vector3d> world;
+    if (options_.placement_along_jaw && g.jaw_valid) {
+      // The jaw's displacement of the marker's rest position since the rest pose: a skin
+      // marker of the lower face moves along it, by a fraction of it.
+      calib::Rigid3 rest_pose;  // the splint frame at rest: its origin at the rest incisor
+      rest_pose.translation = layout_.incisor_rest_head_mm;
+      const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
+      const Eigen::Vector3d moved = g.head_from_splint * (rest_pose.Inverse() * rest);
+      if ((moved - rest).norm() >= options_.jaw_line_min_mm) {
+        const Eigen::Vector3d from = g.world_from_head * rest;
+        const Eigen::Vector3d along = g.world_from_head * moved - from;
+        world =
+            OnRayNearestToLine(cameras_[v], *images[i].image_px[v], from, along, 0.3, {-0.25, 1.5});
+      }
+    }
+    if (!world)
+      world = AtDepthOnRay(cameras_[v], *images[i].image_px[v], g.world_from_head * guess);
     if (world) placed[i] = head_from_world * *world;
   }
   return placed;
@@ -404,6 +448,38 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       bead_opts[v][i].search_radius_px = gate;
       out.beads[i][v] = MeasureBead(bgr, priors[v][i], bead_opts[v][i]);
       out.flags[i].detection[v] = out.beads[i][v].status;
+    }
+  }
+
+  // 1b. A view whose noise is not known yet (the first frame): its bead fits' residuals were
+  // held to a fraction of the background's chroma, which on the profile view's faint skin is
+  // the noise itself, and a clicked reference's fit on its bead can fail it; without two
+  // references in both views the frame has no head pose. The references' refused fits are
+  // made again with the noise bound, the noise taken as the median ring noise of the beads
+  // just fitted in that view (found or not: a refused fit measured its ring as well). (Only
+  // the references': the view's other beads are measured as before, and so are the lamps.)
+  if (options_.noise_from_first_fits) {
+    for (size_t v = 0; v < 2; ++v) {
+      if (noise_grey_[v] > 0) continue;
+      std::vector<double> noise;
+      for (size_t i = 0; i < n; ++i)
+        if (out.flags[i].predicted[v] && !out.flags[i].ambiguous[v] &&
+            (out.beads[i][v].found() || out.beads[i][v].status == BeadStatus::kBadFit) &&
+            out.beads[i][v].ring_noise_grey > 0)
+          noise.push_back(out.beads[i][v].ring_noise_grey);
+      if (noise.size() < 3) continue;
+      std::nth_element(noise.begin(), noise.begin() + static_cast<long>(noise.size() / 2),
+                       noise.end());
+      const double view_noise = noise[noise.size() / 2];
+      for (size_t i = 0; i < n; ++i) {
+        if (layout_.markers[i].kind != MarkerKind::kReference || !out.flags[i].predicted[v] ||
+            out.flags[i].ambiguous[v] || out.beads[i][v].status != BeadStatus::kBadFit)
+          continue;
+        BeadDetectorOptions with_noise = bead_opts[v][i];
+        with_noise.image_noise_grey = view_noise;
+        out.beads[i][v] = MeasureBead(bgr, priors[v][i], with_noise);
+        out.flags[i].detection[v] = out.beads[i][v].status;
+      }
     }
   }
 
@@ -956,7 +1032,10 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
     }
     search(i, *world_of[i]);
   }
-  if (unplaced.empty()) return;
+  // Without this frame's head pose nothing is placed to grow from: at their rest positions
+  // the chin's markers would take their neighbours' beads (a jaw open at the first frame).
+  // They wait for a frame with a head pose.
+  if (unplaced.empty() || (!g.head_valid && options_.grow_only_with_head)) return;
 
   // The skin markers never placed (not labelled): grown out from what this frame has placed.
   // The references do not move in the head frame and the skin placed in this frame has moved

@@ -39,6 +39,23 @@ struct TrackerOptions {
   /// nearest to them first (Tracker::Reacquire), rather than at its rest position with the
   /// others: a few clicks (the references, the splint) then label a frame whose jaw is open.
   bool grow_unlabelled = true;
+  /// A skin marker measured in one view only is placed on that view's ray where it passes
+  /// nearest to the line from its rest position along the jaw's displacement of it (from the
+  /// rest pose to this frame's jaw pose), when that displacement is at least
+  /// `jaw_line_min_mm`, the ray crosses the line well (the sine of their angle at least 0.3)
+  /// and the point lies between -0.25 and 1.5 times the displacement from the rest position;
+  /// else at the depth of its last placement. (Held at that depth, a chin marker seen in the
+  /// front view only stays at its first depth as the chin recedes.)
+  bool placement_along_jaw = true;
+  double jaw_line_min_mm = 1.0;
+  /// In a frame where a view's noise is not known yet (the first), the references' fits its
+  /// bound would have taken are made again with it, the noise taken from the ring noise of
+  /// the beads just fitted there (Tracker::Track, step 1b): the first frame's head pose.
+  bool noise_from_first_fits = true;
+  /// Without a head pose in a frame (its references not found), no marker is grown out
+  /// (nothing is placed to grow from; at their rest positions the chin's markers would take
+  /// their neighbours' beads): they wait for a frame with one.
+  bool grow_only_with_head = true;
   /// Two markers predicted closer than the sum of their beads' radii (plus this margin, px)
   /// in a view overlap there (seen edge-on, two beads at different depths): neither is
   /// measured in that view (the merged blob is neither bead's), both are flagged ambiguous.

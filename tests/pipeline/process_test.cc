@@ -376,12 +376,14 @@ TEST_F(PipelineTest, TakesWithoutALabellingAreTrackedFromAnotherTakesReferences)
   EXPECT_EQ(id.frames, 24);
   EXPECT_GT(id.points, 24 * 15);
   EXPECT_EQ(id.wrong, 0) << id.worst_where;
-  // Take a itself, from its own six clicks, is not this test's subject: on this fast take (the
-  // jaw opens in 12 frames) one point is on another bead (docs/tracking.md, Tracker: skin11's
-  // profile image on skin06's bead at frame 8); printed, not judged here.
+  // Take a itself, from its own six clicks: on this fast take (the jaw opens in about three
+  // frames) skin11's profile image was on skin06's bead at frame 8 before the one-view chin
+  // markers were placed along the jaw (docs/tracking.md, Tracker).
   const IdentityCheck own = CheckIdentities(s, *study_);
   std::printf("all three takes: %d marker points, %d more than 3 mm from their truth (%s)\n",
               own.points, own.wrong, own.worst_where.c_str());
+  EXPECT_EQ(own.frames, 36);
+  EXPECT_EQ(own.wrong, 0) << own.worst_where;
 
   const fs::path none = CopyDb("no-labels");
   std::int64_t first = 0;

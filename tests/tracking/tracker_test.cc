@@ -406,31 +406,29 @@ TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
 struct FastestTakes {
   int takes = 0, checked = 0, swaps = 0, jaw_frames = 0, frames = 0;
   int points = 0, points_off = 0;  // 3D marker points in the head frame; more than 3 mm off
+  int head_frames = 0, first_frame_heads = 0;  // frames with a head pose; first frames with one
   double worst = 0, incisor_ss = 0, incisor_worst = 0, head_ss = 0;
   std::string worst_at;
 };
 
-// The six fastest takes of the corpus (seeds as in the corpus scratch runs), tracked with the
-// lamps from their first frame's clicks: on every marker visible there, or on the three
+// Takes (corpus item, seed of its scene and articulation) of `frames` frames, tracked with
+// the lamps from their first frame's clicks: on every marker visible there, or on the three
 // references only.
-FastestTakes TrackTheFastestTakes(bool references_only) {
+FastestTakes TrackTakes(const std::vector<std::pair<std::string, int>>& takes, size_t frames,
+                        bool references_only, const TrackerOptions& tracker_options = {},
+                        bool expect_coverage = true) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const TrackingLayout layout =
       TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
-  const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
-  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
-  constexpr size_t kFrames = 16;
+  const size_t kFrames = frames;
   FastestTakes r;
-  for (size_t index = 0; index < corpus.size(); ++index) {
-    const std::string& item = corpus[index].id;
-    if (std::find(items.begin(), items.end(), item) == items.end()) continue;
+  for (const auto& [item, seed] : takes) {
     ++r.takes;
-    // The seeds of the corpus scratch runs (take index + 1000), in which item a swapped.
     synth::SceneOptions so;
-    so.seed = 1000 + index;
+    so.seed = seed;
     const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
-    const auto session = synth::GenerateSession({item}, kFrames, 1000 + index);
-    TrackerOptions options;
+    const auto session = synth::GenerateSession({item}, kFrames, seed);
+    TrackerOptions options = tracker_options;
     options.estimate_light = true;
     Tracker tracker(calib::ViewCamerasOf(scene.rig()),
                     {testing::RegionRect(scene.rig(), calib::View::kFront),
@@ -448,6 +446,10 @@ FastestTakes TrackTheFastestTakes(bool references_only) {
       const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
       const TrackedFrame out = tracker.Track(static_cast<int64_t>(f), bgr);
       ++r.frames;
+      if (out.geometry.head_valid) {
+        ++r.head_frames;
+        if (f == 0) ++r.first_frame_heads;
+      }
       std::map<std::string, const synth::PointTruth*> by_name;
       for (const auto& p : truth.points) by_name[p.name] = &p;
       // The jaw opens fastest here (the splint moves more than max_step_mm in a frame).
@@ -489,7 +491,9 @@ FastestTakes TrackTheFastestTakes(bool references_only) {
     std::printf("take %s: %d measures, %d more than 3 px off\n", item.c_str(), take_checked,
                 take_swaps);
     // Not a vacuous pass: most of the ~64 images a frame are measured.
-    EXPECT_GT(take_checked, 50 * static_cast<int>(kFrames)) << item;
+    if (expect_coverage) {
+      EXPECT_GT(take_checked, 50 * static_cast<int>(kFrames)) << item;
+    }
     r.checked += take_checked;
     r.swaps += take_swaps;
   }
@@ -499,6 +503,19 @@ FastestTakes TrackTheFastestTakes(bool references_only) {
               r.frames, std::sqrt(r.incisor_ss / std::max(1, r.jaw_frames)), r.incisor_worst);
   std::printf("%d marker points in the head frame, %d more than 3 mm off, the others %.4f mm RMS\n",
               r.points, r.points_off, std::sqrt(r.head_ss / std::max(1, r.points - r.points_off)));
+  return r;
+}
+
+// The six fastest takes of the corpus, 16 frames each, with the seeds of the corpus scratch
+// runs (take index + 1000, in which item a swapped).
+FastestTakes TrackTheFastestTakes(bool references_only) {
+  const std::vector<std::string> items{"a", "E", "O", "apa", "ata", "aka"};
+  const std::vector<synth::CorpusItem> corpus = synth::ReferenceCorpus();
+  std::vector<std::pair<std::string, int>> takes;
+  for (size_t index = 0; index < corpus.size(); ++index)
+    if (std::find(items.begin(), items.end(), corpus[index].id) != items.end())
+      takes.emplace_back(corpus[index].id, static_cast<int>(1000 + index));
+  const FastestTakes r = TrackTakes(takes, 16, references_only);
   EXPECT_EQ(r.takes, static_cast<int>(items.size()));
   return r;
 }
@@ -546,6 +563,45 @@ TEST(Tracker, TheReferencesClicksAloneLabelTheFastestCorpusTakes) {
   EXPECT_GE(r.points, 0.9 * every.points);
   EXPECT_GE(r.checked, 0.9 * every.checked);
   EXPECT_LE(rms, 1.1 * every_rms);
+}
+
+// The same from the references' clicks on two fast takes of 12 frames (item a: its jaw opens
+// in about three frames), whose seeds gave these failures before (2026-12-16):
+// - seed 3003: the two references' fits in the profile view of frame 0 were refused (the
+//   view's noise was not known yet, and the residual bound without it is the faint skin's
+//   noise), so frame 0 had no head pose; the chin's markers, searched at their rest
+//   positions in that frame, and grown out a frame later with the jaw already open, took their
+//   neighbours' beads (88 single-view measures more than 3 px off). Now the first frame's
+//   noise is taken from its first fits and the refused ones are made again
+//   (TrackerOptions::noise_from_first_fits), and no marker is grown without a head pose.
+// - seed 3000 (the pipeline tests' study): skin11's profile image on skin06's bead at frame 8,
+//   6.1 mm off. The chin's markers seen in the front view only (skin01/06, 02/07 and 03/08
+//   overlap in the profile view) were placed at the depth of their first placement as the chin
+//   receded, so skin06's prediction in the profile view drifted 17 px off its bead and no
+//   longer bounded skin11's search. Now a one-view marker is placed where its ray passes
+//   nearest to the jaw's displacement of its rest position (TrackerOptions::
+//   placement_along_jaw).
+TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
+  const std::vector<std::pair<std::string, int>> takes{{"a", 3000}, {"a", 3003}};
+  const FastestTakes r = TrackTakes(takes, 12, /*references_only=*/true);
+  EXPECT_EQ(r.first_frame_heads, 2);
+  EXPECT_EQ(r.head_frames, r.frames);
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_EQ(r.points_off, 0);
+  EXPECT_EQ(r.jaw_frames, r.frames);
+  EXPECT_GT(r.points, 2 * 12 * 24);
+  // Each change on its own matters (printed: a later change may make one of them redundant).
+  TrackerOptions no_noise;
+  no_noise.noise_from_first_fits = false;
+  const FastestTakes a = TrackTakes({takes[1]}, 12, true, no_noise, false);
+  TrackerOptions no_jaw;
+  no_jaw.placement_along_jaw = false;
+  const FastestTakes b = TrackTakes({takes[0]}, 12, true, no_jaw, false);
+  std::printf(
+      "without the first frame's noise (seed 3003): head in frame 0 %d, %d measures more than 3 "
+      "px off; without the placement along the jaw (seed 3000): %d, %d 3D points more than 3 mm "
+      "off\n",
+      a.first_frame_heads, a.swaps, b.swaps, b.points_off);
 }
 
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
