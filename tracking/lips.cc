@@ -122,7 +122,8 @@ struct ViewWork {
   cv::Mat f;        // CV_32F, the level along the key's chroma direction, over the roi
   cv::Mat lips;     // CV_8U, 255 on the lip region (lips and opening), over the roi
   cv::Mat dark;     // CV_8U, 255 on opening pixels of the lip region
-  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour)
+  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour), near the contour
+  cv::Point lip_map_origin;  // lip_map's (0, 0) in roi coordinates
   std::vector<cv::Point> pixel_contour;  // roi coordinates
   std::vector<Eigen::Vector2d> outer;    // sub-pixel, image coordinates
   double lip_level = 0, mouth_level = 0;
@@ -375,26 +376,47 @@ void RefineContour(ViewWork& w) {
   // shading varies across the lips (a lamp at one side), and a global level would put the
   // halfway crossing inside the lips where they are darker. Near a thin corner the nearest
   // core pixels, further in, give the level.
+  // Only the level near the contour is read (at the inward probe, within 2 px of a contour
+  // pixel), so it is computed over the contour's box with a 3 px margin, its rows only, and
+  // its columns from a multiple of 32 to the roi's right edge: each filtered pixel is then
+  // computed from the same inputs as over the whole roi, by the same code path (the filter's
+  // vector loops run from the row's start in steps that divide 32). Its inputs are needed
+  // within the filter's radius (16 px at sigma 4) of those pixels, plus 1 px for the erosion.
   {
-    cv::Mat core(w.f.size(), CV_32F, cv::Scalar(0));
+    const cv::Rect all(0, 0, w.f.cols, w.f.rows);
+    const cv::Rect box = cv::boundingRect(c);
+    const cv::Rect need = cv::Rect(box.x - 3, box.y - 3, box.width + 6, box.height + 6) & all;
+    const int x0 = need.x / 32 * 32;
+    const cv::Rect crop(x0, need.y, all.width - x0, need.height);
+    constexpr int kReach = 20;
+    const cv::Rect band =
+        cv::Rect(crop.x - kReach, crop.y - kReach, crop.width + 2 * kReach,
+                 crop.height + 2 * kReach) &
+        all;
+    const cv::Mat f_band = w.f(band);
+    cv::Mat core(band.size(), CV_32F);
     const float strong = static_cast<float>(0.75 * w.lip_level);
     cv::Mat eroded;
-    cv::erode(w.lips & ~w.dark, eroded, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
-    for (int j = 0; j < w.f.rows; ++j) {
-      const float* fr = w.f.ptr<float>(j);
+    cv::erode(w.lips(band) & ~w.dark(band), eroded,
+              cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+    for (int j = 0; j < band.height; ++j) {
+      const float* fr = f_band.ptr<float>(j);
       const uchar* er = eroded.ptr<uchar>(j);
       float* cr = core.ptr<float>(j);
-      for (int i = 0; i < w.f.cols; ++i) cr[i] = er[i] && fr[i] > strong ? 1.0f : 0.0f;
+      for (int i = 0; i < band.width; ++i) cr[i] = er[i] && fr[i] > strong ? 1.0f : 0.0f;
     }
-    cv::Mat num = w.f.mul(core), den;
-    cv::GaussianBlur(num, num, cv::Size(0, 0), 4.0);
-    cv::GaussianBlur(core, den, cv::Size(0, 0), 4.0);
-    w.lip_map.create(w.f.size(), CV_32F);
-    for (int j = 0; j < w.f.rows; ++j) {
-      const float* nr = num.ptr<float>(j);
-      const float* dr = den.ptr<float>(j);
+    const cv::Mat num = f_band.mul(core);
+    const cv::Rect inner = crop - band.tl();
+    cv::Mat num_blur, den_blur;
+    cv::GaussianBlur(num(inner), num_blur, cv::Size(0, 0), 4.0);
+    cv::GaussianBlur(core(inner), den_blur, cv::Size(0, 0), 4.0);
+    w.lip_map.create(crop.size(), CV_32F);
+    w.lip_map_origin = crop.tl();
+    for (int j = 0; j < crop.height; ++j) {
+      const float* nr = num_blur.ptr<float>(j);
+      const float* dr = den_blur.ptr<float>(j);
       float* lr = w.lip_map.ptr<float>(j);
-      for (int i = 0; i < w.f.cols; ++i)
+      for (int i = 0; i < crop.width; ++i)
         lr[i] = dr[i] > 1e-3f ? nr[i] / dr[i] : static_cast<float>(w.lip_level);
     }
   }
@@ -424,7 +446,9 @@ void RefineContour(ViewWork& w) {
     const int ix = std::clamp(static_cast<int>(std::lround(in_probe.x())), 0, w.dark.cols - 1),
               iy = std::clamp(static_cast<int>(std::lround(in_probe.y())), 0, w.dark.rows - 1);
     const double inside =
-        w.dark.at<uchar>(iy, ix) ? (prof[0] + prof[1] + prof[2]) / 3 : w.lip_map.at<float>(iy, ix);
+        w.dark.at<uchar>(iy, ix)
+            ? (prof[0] + prof[1] + prof[2]) / 3
+            : w.lip_map.at<float>(iy - w.lip_map_origin.y, ix - w.lip_map_origin.x);
     const double outside = (prof[kSamples - 1] + prof[kSamples - 2] + prof[kSamples - 3]) / 3;
     if (inside - outside < min_contrast) continue;
     const double level = 0.5 * (inside + outside);
