@@ -1111,21 +1111,26 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     if (std::abs(span) < 1e-6) return x_mid_inner;
     return x_corner + (x_mid_inner - x_corner) * (d.At(s) - x_corner) / span;
   };
-  // Front view: the opening band at the column of (x, y, z), solved for z.
-  const double z_mid_guess = 0.5 * (z_at(uy, uz, 0) + z_at(ly, lz, 0));
+  // The branches' heights at the inner points' columns (kInner[3] is the midline, y = 0).
+  std::array<double, 7> z_in_u, z_in_l;
+  for (int k = 0; k < 7; ++k) {
+    z_in_u[static_cast<size_t>(k)] = z_at(uy, uz, kInner[k] * half_w);
+    z_in_l[static_cast<size_t>(k)] = z_at(ly, lz, kInner[k] * half_w);
+  }
+  const double z_mid_guess = 0.5 * (z_in_u[3] + z_in_l[3]);
   int open_points = 0;
   bool mid_open = false;
-  auto inner_pair = [&](double x_u, double x_l, double y, double z_guess, Eigen::Vector3d* up,
-                        Eigen::Vector3d* lo) -> bool {
+  // Front view: the opening band at the column of (x, y, z), solved for z; z_u and z_l are the
+  // upper and lower branches' heights at y.
+  auto inner_pair = [&](double x_u, double x_l, double y, double z_u, double z_l, double z_guess,
+                        Eigen::Vector3d* up, Eigen::Vector3d* lo) -> bool {
     // Column of the point; band edges over 9 columns around it, fitted by quadratics.
     const auto c = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_guess));
     if (!c) return false;
     const int u0 = static_cast<int>(std::lround(c->x()));
     std::vector<double> us, tops, bots;
-    const auto a =
-        ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_at(uy, uz, y)));
-    const auto b =
-        ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_l, y, z_at(ly, lz, y)));
+    const auto a = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_u));
+    const auto b = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_l, y, z_l));
     if (!a || !b) return false;
     for (int du = -4; du <= 4; ++du) {
       double t = 0, bt = 0;
@@ -1169,8 +1174,9 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
       const double xu = k == 3 ? x_mid_u : inner_depth(d_upper, x05, x_mid_u, s);
       const double xl = k == 3 ? x_mid_l : inner_depth(d_lower, x13, x_mid_l, -s);
       Eigen::Vector3d up = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Zero();
-      const double zg = 0.5 * (z_at(uy, uz, y) + z_at(ly, lz, y));
-      const bool ok = inner_pair(xu, xl, y, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
+      const double zu = z_in_u[static_cast<size_t>(k)], zl = z_in_l[static_cast<size_t>(k)];
+      const double zg = 0.5 * (zu + zl);
+      const bool ok = inner_pair(xu, xl, y, zu, zl, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
       if (ok) {
         ++open_points;
         if (k == 3) {
