@@ -29,6 +29,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct Key {
   double r0 = 0, g0 = 0, radius2 = 0, min_sum = 0;
   double wb = 0, wg = 0, wr = 0;  // unit chroma direction of the key colour (BGR)
+  // Per level v: wb v, wg v, wr v (the products the level along the chroma direction sums).
+  std::array<double, 256> wb_v{}, wg_v{}, wr_v{};
+  // Per brightness s = B+G+R: r0 s, g0 s and radius2 s^2 (IsKey without dividing).
+  std::array<double, 766> r0_s{}, g0_s{}, radius2_s2{};
 };
 
 Key MakeKey(const LipOptions& o) {
@@ -54,14 +58,46 @@ Key MakeKey(const LipOptions& o) {
   k.wb = cb / norm;
   k.wg = cg / norm;
   k.wr = cr / norm;
+  for (int v = 0; v < 256; ++v) {
+    k.wb_v[static_cast<size_t>(v)] = k.wb * v;
+    k.wg_v[static_cast<size_t>(v)] = k.wg * v;
+    k.wr_v[static_cast<size_t>(v)] = k.wr * v;
+  }
+  for (int v = 0; v < 766; ++v) {
+    k.r0_s[static_cast<size_t>(v)] = k.r0 * v;
+    k.g0_s[static_cast<size_t>(v)] = k.g0 * v;
+    k.radius2_s2[static_cast<size_t>(v)] = k.radius2 * v * v;
+  }
   return k;
 }
 
-inline bool IsKey(const Key& k, const uchar* p) {
+// The key test as computed (chromaticity by division, in double).
+inline bool IsKeyExact(const Key& k, const uchar* p) {
   const double s = p[0] + p[1] + p[2];
   if (s < k.min_sum) return false;
   const double dr = p[2] / s - k.r0, dg = p[1] / s - k.g0;
   return dr * dr + dg * dg < k.radius2;
+}
+
+// The same decision, mostly without dividing: q = s^2 (dr^2 + dg^2 - radius2), with the
+// chromaticity differences scaled by s, is off by less than 1e-8 from its exact value (its
+// terms are below 765^2), and the exact test's own rounding moves dr^2 + dg^2 by less than
+// 1e-14, i.e. q by less than 1e-8. Where |q| < 1e-6 the exact test decides.
+inline bool IsKey(const Key& k, const uchar* p) {
+  const int si = p[0] + p[1] + p[2];
+  const double s = si;
+  if (s < k.min_sum) return false;
+  const double a = p[2] - k.r0_s[static_cast<size_t>(si)];
+  const double b = p[1] - k.g0_s[static_cast<size_t>(si)];
+  const double q = a * a + b * b - k.radius2_s2[static_cast<size_t>(si)];
+  if (q < -1e-6) return true;
+  if (q > 1e-6) return false;
+  return IsKeyExact(k, p);
+}
+
+// The level along the key's chroma direction: wb B + wg G + wr R.
+inline float ChromaLevel(const Key& k, const uchar* p) {
+  return static_cast<float>(k.wb_v[p[0]] + k.wg_v[p[1]] + k.wr_v[p[2]]);
 }
 
 // --- Rays and the head frame ----------------------------------------------------------
@@ -201,36 +237,34 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   cv::Mat keym(roi.size(), CV_8U);
   w.f.create(roi.size(), CV_32F);
   cv::Mat sum(roi.size(), CV_32F);
-  int count = 0;
+  // The key pixels' levels and brightnesses are collected for their medians.
+  std::vector<float> fv, sv;
+  fv.reserve(static_cast<size_t>(roi.area()));
+  sv.reserve(static_cast<size_t>(roi.area()));
   for (int j = 0; j < roi.height; ++j) {
     const uchar* src = bgr.ptr<uchar>(roi.y + j) + 3 * roi.x;
     uchar* km = keym.ptr<uchar>(j);
     float* fr = w.f.ptr<float>(j);
     float* sr = sum.ptr<float>(j);
     for (int i = 0; i < roi.width; ++i, src += 3) {
-      km[i] = IsKey(key, src) ? 255 : 0;
-      count += km[i] != 0;
-      fr[i] = static_cast<float>(key.wb * src[0] + key.wg * src[1] + key.wr * src[2]);
+      fr[i] = ChromaLevel(key, src);
       sr[i] = static_cast<float>(src[0] + src[1] + src[2]);
+      if (IsKey(key, src)) {
+        km[i] = 255;
+        fv.push_back(fr[i]);
+        sv.push_back(sr[i]);
+      } else {
+        km[i] = 0;
+      }
     }
   }
+  const int count = static_cast<int>(fv.size());
   *key_area = count;
   if (count < o.min_area_px) {
     *why = "the key finds " + std::to_string(count) + " px near the lips: no lips";
     return LipStatus::kMaskEmpty;
   }
   // Lip level and brightness: medians over key pixels.
-  std::vector<float> fv, sv;
-  fv.reserve(static_cast<size_t>(count));
-  sv.reserve(static_cast<size_t>(count));
-  for (int j = 0; j < roi.height; ++j) {
-    const uchar* km = keym.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i)
-      if (km[i]) {
-        fv.push_back(w.f.at<float>(j, i));
-        sv.push_back(sum.at<float>(j, i));
-      }
-  }
   auto median = [](std::vector<float>& v) {
     std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
     return static_cast<double>(v[v.size() / 2]);
