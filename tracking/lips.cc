@@ -153,6 +153,47 @@ double EvalPoly(const Eigen::VectorXd& c, double x, double x0) {
 
 // --- One view: key, region, contour ---------------------------------------------------
 
+// Grey-level dilation (kDilate) or erosion of an 8-bit image by the 5 px disc,
+// cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}): rows -1..1 of the element are 5 px
+// wide, rows -2 and 2 the centre pixel only. Pixels outside the image are neutral (0 for a
+// dilation, 255 for an erosion), as cv::dilate and cv::erode take them by default. As a
+// maximum (minimum) over a 5x3 box and a 1x5 column; `src` may be `dst`.
+template <bool kDilate>
+void MorphDisc5(const cv::Mat& src, cv::Mat& dst) {
+  const int w = src.cols, h = src.rows;
+  const uchar neutral = kDilate ? 0 : 255;
+  auto op = [](uchar a, uchar b) { return kDilate ? std::max(a, b) : std::min(a, b); };
+  // The image with a 2 px neutral frame, and each row's 5 px horizontal extreme (rows -1..h).
+  const int pw = w + 4;
+  std::vector<uchar> pad(static_cast<size_t>(pw) * static_cast<size_t>(h + 4), neutral);
+  for (int j = 0; j < h; ++j)
+    std::copy_n(src.ptr<uchar>(j), w, &pad[static_cast<size_t>(j + 2) * pw + 2]);
+  std::vector<uchar> hor(static_cast<size_t>(w) * static_cast<size_t>(h + 2));
+  for (int j = 0; j < h + 2; ++j) {
+    const uchar* p = &pad[static_cast<size_t>(j + 1) * pw];
+    uchar* o = &hor[static_cast<size_t>(j) * w];
+    for (int i = 0; i < w; ++i)
+      o[i] = op(op(op(p[i], p[i + 1]), op(p[i + 2], p[i + 3])), p[i + 4]);
+  }
+  dst.create(h, w, CV_8U);
+  for (int j = 0; j < h; ++j) {
+    const uchar* a = &hor[static_cast<size_t>(j) * w];  // row j - 1
+    const uchar* b = a + w;
+    const uchar* c = b + w;                                     // row j + 1
+    const uchar* t = &pad[static_cast<size_t>(j) * pw + 2];      // row j - 2
+    const uchar* d = &pad[static_cast<size_t>(j + 4) * pw + 2];  // row j + 2
+    uchar* o = dst.ptr<uchar>(j);
+    for (int i = 0; i < w; ++i) o[i] = op(op(op(a[i], b[i]), op(c[i], t[i])), d[i]);
+  }
+}
+
+// cv::morphologyEx(src, dst, cv::MORPH_CLOSE, the 5 px disc) with its default border.
+void CloseDisc5(const cv::Mat& src, cv::Mat& dst) {
+  cv::Mat dilated;
+  MorphDisc5<true>(src, dilated);
+  MorphDisc5<false>(dilated, dst);
+}
+
 struct ViewWork {
   cv::Rect region, roi;
   cv::Mat f;        // CV_32F, the level along the key's chroma direction, over the roi
@@ -287,9 +328,8 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
     uchar* lr = lipm.ptr<uchar>(j);
     for (int i = 0; i < roi.width; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
   }
-  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
   cv::Mat closed;
-  cv::morphologyEx(lipm, closed, cv::MORPH_CLOSE, disc);
+  CloseDisc5(lipm, closed);
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(closed, labels, stats, centroids, 8, CV_32S);
   int best = -1;
@@ -341,7 +381,7 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
       ur[i] = sr[i] || dr[i] ? 255 : 0;
     }
   }
-  cv::morphologyEx(u, u, cv::MORPH_CLOSE, disc);
+  CloseDisc5(u, u);
   {
     std::vector<std::vector<cv::Point>> outer;
     cv::findContours(u, outer, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
