@@ -1039,11 +1039,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     return c ? (*c)(0) : kNaN;
   };
   // The same on a grid of 0.25 mm, linearly interpolated (for the searches).
+  // 1 / step exactly: (y - y0) * 4 == (y - y0) / 0.25.
+  constexpr double kGridStep = 0.25, kPerGridStep = 4;
   struct Grid {
-    double y0 = 0, step = 0.25;
+    double y0 = 0;
     std::vector<double> z;
     double At(double y) const {
-      const double g = (y - y0) / step;
+      const double g = (y - y0) * kPerGridStep;
       const int g0 = static_cast<int>(std::floor(g));
       if (g0 < 0 || g0 + 1 >= static_cast<int>(z.size())) return kNaN;
       return z[static_cast<size_t>(g0)] +
@@ -1067,10 +1069,10 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     }
     Grid g;
     g.y0 = -1.05 * half_w;
-    const int count = static_cast<int>(2.1 * half_w / g.step) + 1;
+    const int count = static_cast<int>(2.1 * half_w / kGridStep) + 1;
     g.z.assign(static_cast<size_t>(count), kNaN);
     for (int k = 0; k < count; ++k) {
-      const double y = g.y0 + k * g.step;
+      const double y = g.y0 + k * kGridStep;
       const size_t a =
           static_cast<size_t>(std::lower_bound(yv.begin(), yv.end(), y - 1.0) - yv.begin());
       const size_t b =
@@ -1101,10 +1103,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         const Ray& r = prays[static_cast<size_t>(k)];
         // Along the ray y falls from the camera's side; find where z(ray) = z_front(y(ray)).
         double lo = 0.1 * half_w, hi = 0.97 * half_w;
+        // OnPlane(r, 1, y)->z() - grid.At(y), NaN where the ray does not reach y.
+        const bool parallel = std::abs(r.d(1)) < 1e-9;
         auto g = [&](double y) {
-          const auto p = OnPlane(r, 1, y);
-          if (!p) return kNaN;
-          return p->z() - grid.At(y);
+          if (parallel) return kNaN;
+          const double t = (y - r.o(1)) / r.d(1);
+          if (t <= 0) return kNaN;
+          return (r.o(2) + t * r.d(2)) - grid.At(y);
         };
         double glo = g(lo), ghi = g(hi);
         if (std::isnan(glo) || std::isnan(ghi) || glo * ghi > 0) continue;
