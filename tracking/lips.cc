@@ -990,9 +990,14 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     std::vector<double> table;  // x at s = 0, 0.05, .., 1
     void Finalize() {
       table.assign(21, kNaN);
-      for (int g = 0; g <= 20; ++g) {
+      // (s = 0 is the midline vertex, x_mid.)
+      std::vector<double> ss, xs;
+      ss.reserve(s.size());
+      xs.reserve(s.size());
+      for (int g = 1; g <= 20; ++g) {
         const double sq = 0.05 * g;
-        std::vector<double> ss, xs;
+        ss.clear();
+        xs.clear();
         for (size_t k = 0; k < s.size(); ++k)
           if (std::abs(s[k] - sq) < 0.12) {
             ss.push_back(s[k]);
@@ -1027,9 +1032,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     }
   };
   // The branch's z at y: a local quadratic fit over the contour points within 2 mm.
+  std::vector<double> z_at_y, z_at_z;  // z_at's samples (kept for their capacity)
   auto z_at = [&](const std::vector<double>& ys, const std::vector<double>& zs,
                   double y) -> double {
-    std::vector<double> a, b;
+    std::vector<double>& a = z_at_y;
+    std::vector<double>& b = z_at_z;
+    a.clear();
+    b.clear();
     for (size_t k = 0; k < ys.size(); ++k)
       if (std::abs(ys[k] - y) < 2.0) {
         a.push_back(ys[k]);
@@ -1092,8 +1101,8 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     Depth depth;
     depth.x_mid = x_mid;
     depth.x_end = x_corner;
+    std::vector<double> ys, zs;
     for (int pass = 0; pass < 2; ++pass) {
-      std::vector<double> ys, zs;
       branch_curve(f_idx, depth, &ys, &zs);
       const Grid grid = make_grid(ys, zs);
       Depth next = depth;
