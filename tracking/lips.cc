@@ -350,12 +350,17 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
         l == best ||
         (stats.at<int>(l, cv::CC_STAT_AREA) >= 0.15 * stats.at<int>(best, cv::CC_STAT_AREA) &&
          (box_of(l) & near).area() > 0);
-  cv::Mat sel(roi.size(), CV_8U);
+  // The selected regions lie within the union of their boxes, and so do their convex hull,
+  // the opening found within it, and both together: outside it all three masks are 0.
+  cv::Rect sbox;
+  for (int l = 1; l < n; ++l)
+    if (selected[static_cast<size_t>(l)]) sbox |= box_of(l);
+  cv::Mat sel = cv::Mat::zeros(roi.size(), CV_8U);
   std::vector<cv::Point> sel_pts;
-  for (int j = 0; j < roi.height; ++j) {
+  for (int j = sbox.y; j < sbox.br().y; ++j) {
     const int* lr = labels.ptr<int>(j);
     uchar* sr = sel.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) {
+    for (int i = sbox.x; i < sbox.br().x; ++i) {
       sr[i] = selected[static_cast<size_t>(lr[i])] ? 255 : 0;
       if (sr[i] && (i == 0 || !selected[static_cast<size_t>(lr[i - 1])] || i + 1 == roi.width ||
                     !selected[static_cast<size_t>(lr[i + 1])]))
@@ -367,21 +372,31 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   cv::Mat hull_mask = cv::Mat::zeros(roi.size(), CV_8U);
   cv::fillConvexPoly(hull_mask, hull, cv::Scalar(255));
   const float dark_max = static_cast<float>(o.dark_fraction * lip_sum);
-  w.dark.create(roi.size(), CV_8U);
-  cv::Mat u(roi.size(), CV_8U);
-  for (int j = 0; j < roi.height; ++j) {
+  w.dark = cv::Mat::zeros(roi.size(), CV_8U);
+  cv::Mat u = cv::Mat::zeros(roi.size(), CV_8U);
+  for (int j = sbox.y; j < sbox.br().y; ++j) {
     const uchar* lr = lipm.ptr<uchar>(j);
     const uchar* hr = hull_mask.ptr<uchar>(j);
     const uchar* sr = sel.ptr<uchar>(j);
     const float* br = sum.ptr<float>(j);
     uchar* dr = w.dark.ptr<uchar>(j);
     uchar* ur = u.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) {
+    for (int i = sbox.x; i < sbox.br().x; ++i) {
       dr[i] = hr[i] && !lr[i] && br[i] < dark_max ? 255 : 0;
       ur[i] = sr[i] || dr[i] ? 255 : 0;
     }
   }
-  CloseDisc5(u, u);
+  // Closed: 0 beyond 2 px of the box (the dilation's reach), and within it computed from the
+  // box grown by 4 px alone: what lies further is 0 before and after the dilation, and the
+  // erosion near the grown box's edge keeps those 0 pixels 0.
+  {
+    const cv::Rect grown =
+        cv::Rect(sbox.x - 4, sbox.y - 4, sbox.width + 8, sbox.height + 8) &
+        cv::Rect(0, 0, roi.width, roi.height);
+    cv::Mat closed_u;
+    CloseDisc5(u(grown), closed_u);
+    closed_u.copyTo(u(grown));
+  }
   {
     std::vector<std::vector<cv::Point>> outer;
     cv::findContours(u, outer, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
