@@ -282,6 +282,7 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   std::vector<float> fv, sv;
   fv.reserve(static_cast<size_t>(roi.area()));
   sv.reserve(static_cast<size_t>(roi.area()));
+  int kx0 = roi.width, kx1 = -1, ky0 = roi.height, ky1 = -1;  // the key pixels' box
   for (int j = 0; j < roi.height; ++j) {
     const uchar* src = bgr.ptr<uchar>(roi.y + j) + 3 * roi.x;
     uchar* km = keym.ptr<uchar>(j);
@@ -294,6 +295,10 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
         km[i] = 255;
         fv.push_back(fr[i]);
         sv.push_back(sr[i]);
+        kx0 = std::min(kx0, i);
+        kx1 = std::max(kx1, i);
+        ky0 = std::min(ky0, j);
+        ky1 = j;
       } else {
         km[i] = 0;
       }
@@ -320,16 +325,25 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   // region and those of similar size beside it (the two lips, when the opening parts them);
   // with the dark pixels within their convex hull (the opening), closed again (across the
   // opening's thin tips at the commissures) and filled.
+  // (All 0 outside the key pixels' box, the closing beyond 2 px of it: computed within it
+  // alone, grown by 4 px for the closing, as for the closing of the lips and opening below.)
   const float half = static_cast<float>(0.5 * w.lip_level);
-  cv::Mat lipm(roi.size(), CV_8U);
-  for (int j = 0; j < roi.height; ++j) {
+  const cv::Rect kbox(kx0, ky0, kx1 - kx0 + 1, ky1 - ky0 + 1);
+  cv::Mat lipm = cv::Mat::zeros(roi.size(), CV_8U);
+  for (int j = kbox.y; j < kbox.br().y; ++j) {
     const uchar* km = keym.ptr<uchar>(j);
     const float* fr = w.f.ptr<float>(j);
     uchar* lr = lipm.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
+    for (int i = kbox.x; i < kbox.br().x; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
   }
-  cv::Mat closed;
-  CloseDisc5(lipm, closed);
+  cv::Mat closed = cv::Mat::zeros(roi.size(), CV_8U);
+  if (!kbox.empty()) {
+    const cv::Rect grown = cv::Rect(kbox.x - 4, kbox.y - 4, kbox.width + 8, kbox.height + 8) &
+                           cv::Rect(0, 0, roi.width, roi.height);
+    cv::Mat closed_box;
+    CloseDisc5(lipm(grown), closed_box);
+    closed_box.copyTo(closed(grown));
+  }
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(closed, labels, stats, centroids, 8, CV_32S);
   int best = -1;
@@ -419,12 +433,12 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   }
   // The opening's level: median over dark pixels whose 4 neighbours are dark too.
   std::vector<float> mv;
-  w.dark_px = 0;
-  for (int j = 1; j + 1 < roi.height; ++j) {
+  w.dark_px = 0;  // (the opening lies within the selected regions' box)
+  for (int j = std::max(1, sbox.y); j + 1 < roi.height && j < sbox.br().y; ++j) {
     const uchar* d0 = w.dark.ptr<uchar>(j - 1);
     const uchar* d1 = w.dark.ptr<uchar>(j);
     const uchar* d2 = w.dark.ptr<uchar>(j + 1);
-    for (int i = 1; i + 1 < roi.width; ++i) {
+    for (int i = std::max(1, sbox.x); i + 1 < roi.width && i < sbox.br().x; ++i) {
       if (!d1[i]) continue;
       ++w.dark_px;
       if (d0[i] && d2[i] && d1[i - 1] && d1[i + 1]) mv.push_back(w.f.at<float>(j, i));
