@@ -29,6 +29,10 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 struct Key {
   double r0 = 0, g0 = 0, radius2 = 0, min_sum = 0;
   double wb = 0, wg = 0, wr = 0;  // unit chroma direction of the key colour (BGR)
+  // Per level v: wb v, wg v, wr v (the products the level along the chroma direction sums).
+  std::array<double, 256> wb_v{}, wg_v{}, wr_v{};
+  // Per brightness s = B+G+R: r0 s, g0 s and radius2 s^2 (IsKey without dividing).
+  std::array<double, 766> r0_s{}, g0_s{}, radius2_s2{};
 };
 
 Key MakeKey(const LipOptions& o) {
@@ -54,14 +58,46 @@ Key MakeKey(const LipOptions& o) {
   k.wb = cb / norm;
   k.wg = cg / norm;
   k.wr = cr / norm;
+  for (int v = 0; v < 256; ++v) {
+    k.wb_v[static_cast<size_t>(v)] = k.wb * v;
+    k.wg_v[static_cast<size_t>(v)] = k.wg * v;
+    k.wr_v[static_cast<size_t>(v)] = k.wr * v;
+  }
+  for (int v = 0; v < 766; ++v) {
+    k.r0_s[static_cast<size_t>(v)] = k.r0 * v;
+    k.g0_s[static_cast<size_t>(v)] = k.g0 * v;
+    k.radius2_s2[static_cast<size_t>(v)] = k.radius2 * v * v;
+  }
   return k;
 }
 
-inline bool IsKey(const Key& k, const uchar* p) {
+// The key test as computed (chromaticity by division, in double).
+inline bool IsKeyExact(const Key& k, const uchar* p) {
   const double s = p[0] + p[1] + p[2];
   if (s < k.min_sum) return false;
   const double dr = p[2] / s - k.r0, dg = p[1] / s - k.g0;
   return dr * dr + dg * dg < k.radius2;
+}
+
+// The same decision, mostly without dividing: q = s^2 (dr^2 + dg^2 - radius2), with the
+// chromaticity differences scaled by s, is off by less than 1e-8 from its exact value (its
+// terms are below 765^2), and the exact test's own rounding moves dr^2 + dg^2 by less than
+// 1e-14, i.e. q by less than 1e-8. Where |q| < 1e-6 the exact test decides.
+inline bool IsKey(const Key& k, const uchar* p) {
+  const int si = p[0] + p[1] + p[2];
+  const double s = si;
+  if (s < k.min_sum) return false;
+  const double a = p[2] - k.r0_s[static_cast<size_t>(si)];
+  const double b = p[1] - k.g0_s[static_cast<size_t>(si)];
+  const double q = a * a + b * b - k.radius2_s2[static_cast<size_t>(si)];
+  if (q < -1e-6) return true;
+  if (q > 1e-6) return false;
+  return IsKeyExact(k, p);
+}
+
+// The level along the key's chroma direction: wb B + wg G + wr R.
+inline float ChromaLevel(const Key& k, const uchar* p) {
+  return static_cast<float>(k.wb_v[p[0]] + k.wg_v[p[1]] + k.wr_v[p[2]]);
 }
 
 // --- Rays and the head frame ----------------------------------------------------------
@@ -117,12 +153,54 @@ double EvalPoly(const Eigen::VectorXd& c, double x, double x0) {
 
 // --- One view: key, region, contour ---------------------------------------------------
 
+// Grey-level dilation (kDilate) or erosion of an 8-bit image by the 5 px disc,
+// cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}): rows -1..1 of the element are 5 px
+// wide, rows -2 and 2 the centre pixel only. Pixels outside the image are neutral (0 for a
+// dilation, 255 for an erosion), as cv::dilate and cv::erode take them by default. As a
+// maximum (minimum) over a 5x3 box and a 1x5 column; `src` may be `dst`.
+template <bool kDilate>
+void MorphDisc5(const cv::Mat& src, cv::Mat& dst) {
+  const int w = src.cols, h = src.rows;
+  const uchar neutral = kDilate ? 0 : 255;
+  auto op = [](uchar a, uchar b) { return kDilate ? std::max(a, b) : std::min(a, b); };
+  // The image with a 2 px neutral frame, and each row's 5 px horizontal extreme (rows -1..h).
+  const int pw = w + 4;
+  std::vector<uchar> pad(static_cast<size_t>(pw) * static_cast<size_t>(h + 4), neutral);
+  for (int j = 0; j < h; ++j)
+    std::copy_n(src.ptr<uchar>(j), w, &pad[static_cast<size_t>(j + 2) * pw + 2]);
+  std::vector<uchar> hor(static_cast<size_t>(w) * static_cast<size_t>(h + 2));
+  for (int j = 0; j < h + 2; ++j) {
+    const uchar* p = &pad[static_cast<size_t>(j + 1) * pw];
+    uchar* o = &hor[static_cast<size_t>(j) * w];
+    for (int i = 0; i < w; ++i)
+      o[i] = op(op(op(p[i], p[i + 1]), op(p[i + 2], p[i + 3])), p[i + 4]);
+  }
+  dst.create(h, w, CV_8U);
+  for (int j = 0; j < h; ++j) {
+    const uchar* a = &hor[static_cast<size_t>(j) * w];  // row j - 1
+    const uchar* b = a + w;
+    const uchar* c = b + w;                                     // row j + 1
+    const uchar* t = &pad[static_cast<size_t>(j) * pw + 2];      // row j - 2
+    const uchar* d = &pad[static_cast<size_t>(j + 4) * pw + 2];  // row j + 2
+    uchar* o = dst.ptr<uchar>(j);
+    for (int i = 0; i < w; ++i) o[i] = op(op(op(a[i], b[i]), op(c[i], t[i])), d[i]);
+  }
+}
+
+// cv::morphologyEx(src, dst, cv::MORPH_CLOSE, the 5 px disc) with its default border.
+void CloseDisc5(const cv::Mat& src, cv::Mat& dst) {
+  cv::Mat dilated;
+  MorphDisc5<true>(src, dilated);
+  MorphDisc5<false>(dilated, dst);
+}
+
 struct ViewWork {
   cv::Rect region, roi;
   cv::Mat f;        // CV_32F, the level along the key's chroma direction, over the roi
   cv::Mat lips;     // CV_8U, 255 on the lip region (lips and opening), over the roi
   cv::Mat dark;     // CV_8U, 255 on opening pixels of the lip region
-  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour)
+  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour), near the contour
+  cv::Point lip_map_origin;  // lip_map's (0, 0) in roi coordinates
   std::vector<cv::Point> pixel_contour;  // roi coordinates
   std::vector<Eigen::Vector2d> outer;    // sub-pixel, image coordinates
   double lip_level = 0, mouth_level = 0;
@@ -200,36 +278,39 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   cv::Mat keym(roi.size(), CV_8U);
   w.f.create(roi.size(), CV_32F);
   cv::Mat sum(roi.size(), CV_32F);
-  int count = 0;
+  // The key pixels' levels and brightnesses are collected for their medians.
+  std::vector<float> fv, sv;
+  fv.reserve(static_cast<size_t>(roi.area()));
+  sv.reserve(static_cast<size_t>(roi.area()));
+  int kx0 = roi.width, kx1 = -1, ky0 = roi.height, ky1 = -1;  // the key pixels' box
   for (int j = 0; j < roi.height; ++j) {
     const uchar* src = bgr.ptr<uchar>(roi.y + j) + 3 * roi.x;
     uchar* km = keym.ptr<uchar>(j);
     float* fr = w.f.ptr<float>(j);
     float* sr = sum.ptr<float>(j);
     for (int i = 0; i < roi.width; ++i, src += 3) {
-      km[i] = IsKey(key, src) ? 255 : 0;
-      count += km[i] != 0;
-      fr[i] = static_cast<float>(key.wb * src[0] + key.wg * src[1] + key.wr * src[2]);
+      fr[i] = ChromaLevel(key, src);
       sr[i] = static_cast<float>(src[0] + src[1] + src[2]);
+      if (IsKey(key, src)) {
+        km[i] = 255;
+        fv.push_back(fr[i]);
+        sv.push_back(sr[i]);
+        kx0 = std::min(kx0, i);
+        kx1 = std::max(kx1, i);
+        ky0 = std::min(ky0, j);
+        ky1 = j;
+      } else {
+        km[i] = 0;
+      }
     }
   }
+  const int count = static_cast<int>(fv.size());
   *key_area = count;
   if (count < o.min_area_px) {
     *why = "the key finds " + std::to_string(count) + " px near the lips: no lips";
     return LipStatus::kMaskEmpty;
   }
   // Lip level and brightness: medians over key pixels.
-  std::vector<float> fv, sv;
-  fv.reserve(static_cast<size_t>(count));
-  sv.reserve(static_cast<size_t>(count));
-  for (int j = 0; j < roi.height; ++j) {
-    const uchar* km = keym.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i)
-      if (km[i]) {
-        fv.push_back(w.f.at<float>(j, i));
-        sv.push_back(sum.at<float>(j, i));
-      }
-  }
   auto median = [](std::vector<float>& v) {
     std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
     return static_cast<double>(v[v.size() / 2]);
@@ -244,17 +325,25 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   // region and those of similar size beside it (the two lips, when the opening parts them);
   // with the dark pixels within their convex hull (the opening), closed again (across the
   // opening's thin tips at the commissures) and filled.
+  // (All 0 outside the key pixels' box, the closing beyond 2 px of it: computed within it
+  // alone, grown by 4 px for the closing, as for the closing of the lips and opening below.)
   const float half = static_cast<float>(0.5 * w.lip_level);
-  cv::Mat lipm(roi.size(), CV_8U);
-  for (int j = 0; j < roi.height; ++j) {
+  const cv::Rect kbox(kx0, ky0, kx1 - kx0 + 1, ky1 - ky0 + 1);
+  cv::Mat lipm = cv::Mat::zeros(roi.size(), CV_8U);
+  for (int j = kbox.y; j < kbox.br().y; ++j) {
     const uchar* km = keym.ptr<uchar>(j);
     const float* fr = w.f.ptr<float>(j);
     uchar* lr = lipm.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
+    for (int i = kbox.x; i < kbox.br().x; ++i) lr[i] = km[i] && fr[i] > half ? 255 : 0;
   }
-  const cv::Mat disc = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
-  cv::Mat closed;
-  cv::morphologyEx(lipm, closed, cv::MORPH_CLOSE, disc);
+  cv::Mat closed = cv::Mat::zeros(roi.size(), CV_8U);
+  if (!kbox.empty()) {
+    const cv::Rect grown = cv::Rect(kbox.x - 4, kbox.y - 4, kbox.width + 8, kbox.height + 8) &
+                           cv::Rect(0, 0, roi.width, roi.height);
+    cv::Mat closed_box;
+    CloseDisc5(lipm(grown), closed_box);
+    closed_box.copyTo(closed(grown));
+  }
   cv::Mat labels, stats, centroids;
   const int n = cv::connectedComponentsWithStats(closed, labels, stats, centroids, 8, CV_32S);
   int best = -1;
@@ -275,12 +364,17 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
         l == best ||
         (stats.at<int>(l, cv::CC_STAT_AREA) >= 0.15 * stats.at<int>(best, cv::CC_STAT_AREA) &&
          (box_of(l) & near).area() > 0);
-  cv::Mat sel(roi.size(), CV_8U);
+  // The selected regions lie within the union of their boxes, and so do their convex hull,
+  // the opening found within it, and both together: outside it all three masks are 0.
+  cv::Rect sbox;
+  for (int l = 1; l < n; ++l)
+    if (selected[static_cast<size_t>(l)]) sbox |= box_of(l);
+  cv::Mat sel = cv::Mat::zeros(roi.size(), CV_8U);
   std::vector<cv::Point> sel_pts;
-  for (int j = 0; j < roi.height; ++j) {
+  for (int j = sbox.y; j < sbox.br().y; ++j) {
     const int* lr = labels.ptr<int>(j);
     uchar* sr = sel.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) {
+    for (int i = sbox.x; i < sbox.br().x; ++i) {
       sr[i] = selected[static_cast<size_t>(lr[i])] ? 255 : 0;
       if (sr[i] && (i == 0 || !selected[static_cast<size_t>(lr[i - 1])] || i + 1 == roi.width ||
                     !selected[static_cast<size_t>(lr[i + 1])]))
@@ -292,21 +386,31 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   cv::Mat hull_mask = cv::Mat::zeros(roi.size(), CV_8U);
   cv::fillConvexPoly(hull_mask, hull, cv::Scalar(255));
   const float dark_max = static_cast<float>(o.dark_fraction * lip_sum);
-  w.dark.create(roi.size(), CV_8U);
-  cv::Mat u(roi.size(), CV_8U);
-  for (int j = 0; j < roi.height; ++j) {
+  w.dark = cv::Mat::zeros(roi.size(), CV_8U);
+  cv::Mat u = cv::Mat::zeros(roi.size(), CV_8U);
+  for (int j = sbox.y; j < sbox.br().y; ++j) {
     const uchar* lr = lipm.ptr<uchar>(j);
     const uchar* hr = hull_mask.ptr<uchar>(j);
     const uchar* sr = sel.ptr<uchar>(j);
     const float* br = sum.ptr<float>(j);
     uchar* dr = w.dark.ptr<uchar>(j);
     uchar* ur = u.ptr<uchar>(j);
-    for (int i = 0; i < roi.width; ++i) {
+    for (int i = sbox.x; i < sbox.br().x; ++i) {
       dr[i] = hr[i] && !lr[i] && br[i] < dark_max ? 255 : 0;
       ur[i] = sr[i] || dr[i] ? 255 : 0;
     }
   }
-  cv::morphologyEx(u, u, cv::MORPH_CLOSE, disc);
+  // Closed: 0 beyond 2 px of the box (the dilation's reach), and within it computed from the
+  // box grown by 4 px alone: what lies further is 0 before and after the dilation, and the
+  // erosion near the grown box's edge keeps those 0 pixels 0.
+  {
+    const cv::Rect grown =
+        cv::Rect(sbox.x - 4, sbox.y - 4, sbox.width + 8, sbox.height + 8) &
+        cv::Rect(0, 0, roi.width, roi.height);
+    cv::Mat closed_u;
+    CloseDisc5(u(grown), closed_u);
+    closed_u.copyTo(u(grown));
+  }
   {
     std::vector<std::vector<cv::Point>> outer;
     cv::findContours(u, outer, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
@@ -329,12 +433,12 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   }
   // The opening's level: median over dark pixels whose 4 neighbours are dark too.
   std::vector<float> mv;
-  w.dark_px = 0;
-  for (int j = 1; j + 1 < roi.height; ++j) {
+  w.dark_px = 0;  // (the opening lies within the selected regions' box)
+  for (int j = std::max(1, sbox.y); j + 1 < roi.height && j < sbox.br().y; ++j) {
     const uchar* d0 = w.dark.ptr<uchar>(j - 1);
     const uchar* d1 = w.dark.ptr<uchar>(j);
     const uchar* d2 = w.dark.ptr<uchar>(j + 1);
-    for (int i = 1; i + 1 < roi.width; ++i) {
+    for (int i = std::max(1, sbox.x); i + 1 < roi.width && i < sbox.br().x; ++i) {
       if (!d1[i]) continue;
       ++w.dark_px;
       if (d0[i] && d2[i] && d1[i - 1] && d1[i + 1]) mv.push_back(w.f.at<float>(j, i));
@@ -375,26 +479,47 @@ void RefineContour(ViewWork& w) {
   // shading varies across the lips (a lamp at one side), and a global level would put the
   // halfway crossing inside the lips where they are darker. Near a thin corner the nearest
   // core pixels, further in, give the level.
+  // Only the level near the contour is read (at the inward probe, within 2 px of a contour
+  // pixel), so it is computed over the contour's box with a 3 px margin, its rows only, and
+  // its columns from a multiple of 32 to the roi's right edge: each filtered pixel is then
+  // computed from the same inputs as over the whole roi, by the same code path (the filter's
+  // vector loops run from the row's start in steps that divide 32). Its inputs are needed
+  // within the filter's radius (16 px at sigma 4) of those pixels, plus 1 px for the erosion.
   {
-    cv::Mat core(w.f.size(), CV_32F, cv::Scalar(0));
+    const cv::Rect all(0, 0, w.f.cols, w.f.rows);
+    const cv::Rect box = cv::boundingRect(c);
+    const cv::Rect need = cv::Rect(box.x - 3, box.y - 3, box.width + 6, box.height + 6) & all;
+    const int x0 = need.x / 32 * 32;
+    const cv::Rect crop(x0, need.y, all.width - x0, need.height);
+    constexpr int kReach = 20;
+    const cv::Rect band =
+        cv::Rect(crop.x - kReach, crop.y - kReach, crop.width + 2 * kReach,
+                 crop.height + 2 * kReach) &
+        all;
+    const cv::Mat f_band = w.f(band);
+    cv::Mat core(band.size(), CV_32F);
     const float strong = static_cast<float>(0.75 * w.lip_level);
     cv::Mat eroded;
-    cv::erode(w.lips & ~w.dark, eroded, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
-    for (int j = 0; j < w.f.rows; ++j) {
-      const float* fr = w.f.ptr<float>(j);
+    cv::erode(w.lips(band) & ~w.dark(band), eroded,
+              cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+    for (int j = 0; j < band.height; ++j) {
+      const float* fr = f_band.ptr<float>(j);
       const uchar* er = eroded.ptr<uchar>(j);
       float* cr = core.ptr<float>(j);
-      for (int i = 0; i < w.f.cols; ++i) cr[i] = er[i] && fr[i] > strong ? 1.0f : 0.0f;
+      for (int i = 0; i < band.width; ++i) cr[i] = er[i] && fr[i] > strong ? 1.0f : 0.0f;
     }
-    cv::Mat num = w.f.mul(core), den;
-    cv::GaussianBlur(num, num, cv::Size(0, 0), 4.0);
-    cv::GaussianBlur(core, den, cv::Size(0, 0), 4.0);
-    w.lip_map.create(w.f.size(), CV_32F);
-    for (int j = 0; j < w.f.rows; ++j) {
-      const float* nr = num.ptr<float>(j);
-      const float* dr = den.ptr<float>(j);
+    const cv::Mat num = f_band.mul(core);
+    const cv::Rect inner = crop - band.tl();
+    cv::Mat num_blur, den_blur;
+    cv::GaussianBlur(num(inner), num_blur, cv::Size(0, 0), 4.0);
+    cv::GaussianBlur(core(inner), den_blur, cv::Size(0, 0), 4.0);
+    w.lip_map.create(crop.size(), CV_32F);
+    w.lip_map_origin = crop.tl();
+    for (int j = 0; j < crop.height; ++j) {
+      const float* nr = num_blur.ptr<float>(j);
+      const float* dr = den_blur.ptr<float>(j);
       float* lr = w.lip_map.ptr<float>(j);
-      for (int i = 0; i < w.f.cols; ++i)
+      for (int i = 0; i < crop.width; ++i)
         lr[i] = dr[i] > 1e-3f ? nr[i] / dr[i] : static_cast<float>(w.lip_level);
     }
   }
@@ -424,7 +549,9 @@ void RefineContour(ViewWork& w) {
     const int ix = std::clamp(static_cast<int>(std::lround(in_probe.x())), 0, w.dark.cols - 1),
               iy = std::clamp(static_cast<int>(std::lround(in_probe.y())), 0, w.dark.rows - 1);
     const double inside =
-        w.dark.at<uchar>(iy, ix) ? (prof[0] + prof[1] + prof[2]) / 3 : w.lip_map.at<float>(iy, ix);
+        w.dark.at<uchar>(iy, ix)
+            ? (prof[0] + prof[1] + prof[2]) / 3
+            : w.lip_map.at<float>(iy - w.lip_map_origin.y, ix - w.lip_map_origin.x);
     const double outside = (prof[kSamples - 1] + prof[kSamples - 2] + prof[kSamples - 3]) / 3;
     if (inside - outside < min_contrast) continue;
     const double level = 0.5 * (inside + outside);
@@ -892,9 +1019,14 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     std::vector<double> table;  // x at s = 0, 0.05, .., 1
     void Finalize() {
       table.assign(21, kNaN);
-      for (int g = 0; g <= 20; ++g) {
+      // (s = 0 is the midline vertex, x_mid.)
+      std::vector<double> ss, xs;
+      ss.reserve(s.size());
+      xs.reserve(s.size());
+      for (int g = 1; g <= 20; ++g) {
         const double sq = 0.05 * g;
-        std::vector<double> ss, xs;
+        ss.clear();
+        xs.clear();
         for (size_t k = 0; k < s.size(); ++k)
           if (std::abs(s[k] - sq) < 0.12) {
             ss.push_back(s[k]);
@@ -929,9 +1061,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     }
   };
   // The branch's z at y: a local quadratic fit over the contour points within 2 mm.
+  std::vector<double> z_at_y, z_at_z;  // z_at's samples (kept for their capacity)
   auto z_at = [&](const std::vector<double>& ys, const std::vector<double>& zs,
                   double y) -> double {
-    std::vector<double> a, b;
+    std::vector<double>& a = z_at_y;
+    std::vector<double>& b = z_at_z;
+    a.clear();
+    b.clear();
     for (size_t k = 0; k < ys.size(); ++k)
       if (std::abs(ys[k] - y) < 2.0) {
         a.push_back(ys[k]);
@@ -941,11 +1077,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     return c ? (*c)(0) : kNaN;
   };
   // The same on a grid of 0.25 mm, linearly interpolated (for the searches).
+  // 1 / step exactly: (y - y0) * 4 == (y - y0) / 0.25.
+  constexpr double kGridStep = 0.25, kPerGridStep = 4;
   struct Grid {
-    double y0 = 0, step = 0.25;
+    double y0 = 0;
     std::vector<double> z;
     double At(double y) const {
-      const double g = (y - y0) / step;
+      const double g = (y - y0) * kPerGridStep;
       const int g0 = static_cast<int>(std::floor(g));
       if (g0 < 0 || g0 + 1 >= static_cast<int>(z.size())) return kNaN;
       return z[static_cast<size_t>(g0)] +
@@ -969,10 +1107,10 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     }
     Grid g;
     g.y0 = -1.05 * half_w;
-    const int count = static_cast<int>(2.1 * half_w / g.step) + 1;
+    const int count = static_cast<int>(2.1 * half_w / kGridStep) + 1;
     g.z.assign(static_cast<size_t>(count), kNaN);
     for (int k = 0; k < count; ++k) {
-      const double y = g.y0 + k * g.step;
+      const double y = g.y0 + k * kGridStep;
       const size_t a =
           static_cast<size_t>(std::lower_bound(yv.begin(), yv.end(), y - 1.0) - yv.begin());
       const size_t b =
@@ -992,8 +1130,8 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     Depth depth;
     depth.x_mid = x_mid;
     depth.x_end = x_corner;
+    std::vector<double> ys, zs;
     for (int pass = 0; pass < 2; ++pass) {
-      std::vector<double> ys, zs;
       branch_curve(f_idx, depth, &ys, &zs);
       const Grid grid = make_grid(ys, zs);
       Depth next = depth;
@@ -1003,10 +1141,13 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         const Ray& r = prays[static_cast<size_t>(k)];
         // Along the ray y falls from the camera's side; find where z(ray) = z_front(y(ray)).
         double lo = 0.1 * half_w, hi = 0.97 * half_w;
+        // OnPlane(r, 1, y)->z() - grid.At(y), NaN where the ray does not reach y.
+        const bool parallel = std::abs(r.d(1)) < 1e-9;
         auto g = [&](double y) {
-          const auto p = OnPlane(r, 1, y);
-          if (!p) return kNaN;
-          return p->z() - grid.At(y);
+          if (parallel) return kNaN;
+          const double t = (y - r.o(1)) / r.d(1);
+          if (t <= 0) return kNaN;
+          return (r.o(2) + t * r.d(2)) - grid.At(y);
         };
         double glo = g(lo), ghi = g(hi);
         if (std::isnan(glo) || std::isnan(ghi) || glo * ghi > 0) continue;
@@ -1087,21 +1228,26 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
     if (std::abs(span) < 1e-6) return x_mid_inner;
     return x_corner + (x_mid_inner - x_corner) * (d.At(s) - x_corner) / span;
   };
-  // Front view: the opening band at the column of (x, y, z), solved for z.
-  const double z_mid_guess = 0.5 * (z_at(uy, uz, 0) + z_at(ly, lz, 0));
+  // The branches' heights at the inner points' columns (kInner[3] is the midline, y = 0).
+  std::array<double, 7> z_in_u, z_in_l;
+  for (int k = 0; k < 7; ++k) {
+    z_in_u[static_cast<size_t>(k)] = z_at(uy, uz, kInner[k] * half_w);
+    z_in_l[static_cast<size_t>(k)] = z_at(ly, lz, kInner[k] * half_w);
+  }
+  const double z_mid_guess = 0.5 * (z_in_u[3] + z_in_l[3]);
   int open_points = 0;
   bool mid_open = false;
-  auto inner_pair = [&](double x_u, double x_l, double y, double z_guess, Eigen::Vector3d* up,
-                        Eigen::Vector3d* lo) -> bool {
+  // Front view: the opening band at the column of (x, y, z), solved for z; z_u and z_l are the
+  // upper and lower branches' heights at y.
+  auto inner_pair = [&](double x_u, double x_l, double y, double z_u, double z_l, double z_guess,
+                        Eigen::Vector3d* up, Eigen::Vector3d* lo) -> bool {
     // Column of the point; band edges over 9 columns around it, fitted by quadratics.
     const auto c = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_guess));
     if (!c) return false;
     const int u0 = static_cast<int>(std::lround(c->x()));
     std::vector<double> us, tops, bots;
-    const auto a =
-        ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_at(uy, uz, y)));
-    const auto b =
-        ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_l, y, z_at(ly, lz, y)));
+    const auto a = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_u, y, z_u));
+    const auto b = ProjectHead(front_cam, world_from_head, Eigen::Vector3d(x_l, y, z_l));
     if (!a || !b) return false;
     for (int du = -4; du <= 4; ++du) {
       double t = 0, bt = 0;
@@ -1145,8 +1291,9 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
       const double xu = k == 3 ? x_mid_u : inner_depth(d_upper, x05, x_mid_u, s);
       const double xl = k == 3 ? x_mid_l : inner_depth(d_lower, x13, x_mid_l, -s);
       Eigen::Vector3d up = Eigen::Vector3d::Zero(), lo = Eigen::Vector3d::Zero();
-      const double zg = 0.5 * (z_at(uy, uz, y) + z_at(ly, lz, y));
-      const bool ok = inner_pair(xu, xl, y, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
+      const double zu = z_in_u[static_cast<size_t>(k)], zl = z_in_l[static_cast<size_t>(k)];
+      const double zg = 0.5 * (zu + zl);
+      const bool ok = inner_pair(xu, xl, y, zu, zl, std::isnan(zg) ? z_mid_guess : zg, &up, &lo);
       if (ok) {
         ++open_points;
         if (k == 3) {
