@@ -184,8 +184,8 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
       if ((moved - rest).norm() >= options_.jaw_line_min_mm) {
         const Eigen::Vector3d from = g.world_from_head * rest;
         const Eigen::Vector3d along = g.world_from_head * moved - from;
-        world =
-            OnRayNearestToLine(cameras_[v], *images[i].image_px[v], from, along, 0.3, {-0.25, 1.5});
+        world = OnRayNearestToLine(cameras_[v], *images[i].image_px[v], from, along, 0.3,
+                                   {options_.jaw_line_min_fraction, 1.5});
       }
     }
     if (!world)

@@ -43,11 +43,14 @@ struct TrackerOptions {
   /// nearest to the line from its rest position along the jaw's displacement of it (from the
   /// rest pose to this frame's jaw pose), when that displacement is at least
   /// `jaw_line_min_mm`, the ray crosses the line well (the sine of their angle at least 0.3)
-  /// and the point lies between -0.25 and 1.5 times the displacement from the rest position;
-  /// else at the depth of its last placement. (Held at that depth, a chin marker seen in the
-  /// front view only stays at its first depth as the chin recedes.)
+  /// and the point lies between `jaw_line_min_fraction` and 1.5 times the displacement from
+  /// the rest position; else at the depth of its last placement. (Held at that depth, a chin
+  /// marker seen in the front view only stays at its first depth as the chin recedes. A marker
+  /// the jaw does not move, whose ray passes through its rest position, keeps its placement
+  /// as before.)
   bool placement_along_jaw = true;
   double jaw_line_min_mm = 1.0;
+  double jaw_line_min_fraction = 0.1;
   /// In a frame where a view's noise is not known yet (the first), the references' fits its
   /// bound would have taken are made again with it, the noise taken from the ring noise of
   /// the beads just fitted there (Tracker::Track, step 1b): the first frame's head pose.

@@ -377,8 +377,8 @@ TEST_F(PipelineTest, TakesWithoutALabellingAreTrackedFromAnotherTakesReferences)
   EXPECT_GT(id.points, 24 * 15);
   EXPECT_EQ(id.wrong, 0) << id.worst_where;
   // Take a itself, from its own six clicks: on this fast take (the jaw opens in about three
-  // frames) skin11's profile image was on skin06's bead at frame 8 before the one-view chin
-  // markers were placed along the jaw (docs/tracking.md, Tracker).
+  // frames) skin11's profile image was on skin06's bead at frame 8 before the fast-take changes
+  // of 2026-12-16 (docs/tracking.md, Tracker).
   const IdentityCheck own = CheckIdentities(s, *study_);
   std::printf("all three takes: %d marker points, %d more than 3 mm from their truth (%s)\n",
               own.points, own.wrong, own.worst_where.c_str());

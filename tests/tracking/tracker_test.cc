@@ -565,41 +565,42 @@ TEST(Tracker, TheReferencesClicksAloneLabelTheFastestCorpusTakes) {
   EXPECT_LE(rms, 1.1 * every_rms);
 }
 
-// The same from the references' clicks on two fast takes of 12 frames (item a: its jaw opens
-// in about three frames), whose seeds gave these failures before (2026-12-16):
-// - seed 3003: the two references' fits in the profile view of frame 0 were refused (the
-//   view's noise was not known yet, and the residual bound without it is the faint skin's
-//   noise), so frame 0 had no head pose; the chin's markers, searched at their rest
+// The same from the references' clicks on fast takes of 12 frames (the jaw opens in about
+// three frames), whose seeds gave these failures before (2026-12-16):
+// - item a, seed 3003: the two references' fits in the profile view of frame 0 were refused
+//   (the view's noise was not known yet, and the residual bound without it is the faint
+//   skin's noise), so frame 0 had no head pose; the chin's markers, searched at their rest
 //   positions in that frame, and grown out a frame later with the jaw already open, took their
 //   neighbours' beads (88 single-view measures more than 3 px off). Now the first frame's
-//   noise is taken from its first fits and the refused ones are made again
-//   (TrackerOptions::noise_from_first_fits), and no marker is grown without a head pose.
-// - seed 3000 (the pipeline tests' study): skin11's profile image on skin06's bead at frame 8,
-//   6.1 mm off. The chin's markers seen in the front view only (skin01/06, 02/07 and 03/08
-//   overlap in the profile view) were placed at the depth of their first placement as the chin
-//   receded, so skin06's prediction in the profile view drifted 17 px off its bead and no
-//   longer bounded skin11's search. Now a one-view marker is placed where its ray passes
-//   nearest to the jaw's displacement of its rest position (TrackerOptions::
-//   placement_along_jaw).
+//   references are refitted with the noise of its first fits (TrackerOptions::
+//   noise_from_first_fits), and no marker is grown without a head pose.
+// - item aRa, seed 3028 (and item a, seed 3000, the pipeline tests' study, through its
+//   video): skin11's profile image on skin06's bead, 6.3 mm off. The chin's markers seen in
+//   the front view only (skin01/06, 02/07 and 03/08 overlap in the profile view) were placed at
+//   the depth of their first placement as the chin receded, so skin06's prediction in the
+//   profile view drifted off its bead and no longer bounded skin11's search. Now a one-view
+//   marker is placed where its ray passes nearest to the jaw's displacement of its rest
+//   position (TrackerOptions::placement_along_jaw).
 TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
-  const std::vector<std::pair<std::string, int>> takes{{"a", 3000}, {"a", 3003}};
+  const std::vector<std::pair<std::string, int>> takes{{"a", 3000}, {"a", 3003}, {"aRa", 3028}};
   const FastestTakes r = TrackTakes(takes, 12, /*references_only=*/true);
-  EXPECT_EQ(r.first_frame_heads, 2);
+  EXPECT_EQ(r.first_frame_heads, 3);
   EXPECT_EQ(r.head_frames, r.frames);
   EXPECT_EQ(r.swaps, 0);
   EXPECT_EQ(r.points_off, 0);
   EXPECT_EQ(r.jaw_frames, r.frames);
-  EXPECT_GT(r.points, 2 * 12 * 24);
+  EXPECT_GT(r.points, 3 * 12 * 24);
   // Each change on its own matters (printed: a later change may make one of them redundant).
   TrackerOptions no_noise;
   no_noise.noise_from_first_fits = false;
   const FastestTakes a = TrackTakes({takes[1]}, 12, true, no_noise, false);
   TrackerOptions no_jaw;
   no_jaw.placement_along_jaw = false;
-  const FastestTakes b = TrackTakes({takes[0]}, 12, true, no_jaw, false);
+  const FastestTakes b = TrackTakes({takes[2]}, 12, true, no_jaw, false);
   std::printf(
       "without the first frame's noise (seed 3003): head in frame 0 %d, %d measures more than 3 "
-      "px off; without the placement along the jaw (seed 3000): %d, %d 3D points more than 3 mm "
+      "px off; without the placement along the jaw (aRa, seed 3028): %d, %d 3D points more than 3 "
+      "mm "
       "off\n",
       a.first_frame_heads, a.swaps, b.swaps, b.points_off);
 }
