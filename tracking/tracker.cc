@@ -42,6 +42,12 @@ std::optional<Eigen::Vector3d> AtDepthOnRay(const calib::ViewCamera& camera,
   return Eigen::Vector3d(r.transpose() * (Eigen::Vector3d(n.x() * z, n.y() * z, z) - t));
 }
 
+// The median (the upper one of an even count) of `v`, which it reorders; `v` not empty.
+double UpperMedian(std::vector<double>& v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
 // The point of view `camera`'s ray through `px` nearest to the line through `from_world`
 // along `along_world`, if the two are well apart in direction (sine of their angle at least
 // `min_sine`) and the point on the line lies within `s_range` times `along_world` of
@@ -175,12 +181,12 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
     const Eigen::Vector3d guess = t.placed_mm ? *t.placed_mm : layout_.markers[i].rest_mm;
     std::optional<Eigen::Vector3d> world;
     if (options_.placement_along_jaw && g.jaw_valid) {
-      // The jaw's displacement of the marker's rest position since the rest pose: a skin
-      // marker of the lower face moves along it, by a fraction of it.
-      calib::Rigid3 rest_pose;  // the splint frame at rest: its origin at the rest incisor
-      rest_pose.translation = layout_.incisor_rest_head_mm;
+      // The jaw's displacement of the marker's rest position since the rest pose (the splint
+      // frame at rest: the head's axes, its origin at the rest incisor): a skin marker of the
+      // lower face moves along it, by a fraction of it.
       const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
-      const Eigen::Vector3d moved = g.head_from_splint * (rest_pose.Inverse() * rest);
+      const Eigen::Vector3d moved =
+          g.head_from_splint * Eigen::Vector3d(rest - layout_.incisor_rest_head_mm);
       if ((moved - rest).norm() >= options_.jaw_line_min_mm) {
         const Eigen::Vector3d from = g.world_from_head * rest;
         const Eigen::Vector3d along = g.world_from_head * moved - from;
@@ -468,9 +474,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
             out.beads[i][v].ring_noise_grey > 0)
           noise.push_back(out.beads[i][v].ring_noise_grey);
       if (noise.size() < 3) continue;
-      std::nth_element(noise.begin(), noise.begin() + static_cast<long>(noise.size() / 2),
-                       noise.end());
-      const double view_noise = noise[noise.size() / 2];
+      const double view_noise = UpperMedian(noise);
       for (size_t i = 0; i < n; ++i) {
         if (layout_.markers[i].kind != MarkerKind::kReference || !out.flags[i].predicted[v] ||
             out.flags[i].ambiguous[v] || out.beads[i][v].status != BeadStatus::kBadFit)
@@ -640,11 +644,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (images[i].image_px[v] && !out.flags[i].inconsistent &&
           out.beads[i][v].ring_noise_grey > 0)
         noise.push_back(out.beads[i][v].ring_noise_grey);
-    if (noise.size() >= 5) {
-      std::nth_element(noise.begin(), noise.begin() + static_cast<long>(noise.size() / 2),
-                       noise.end());
-      noise_grey_[v] = noise[noise.size() / 2];
-    }
+    if (noise.size() >= 5) noise_grey_[v] = UpperMedian(noise);
   }
 
   return out;

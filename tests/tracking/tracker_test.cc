@@ -506,6 +506,14 @@ FastestTakes TrackTakes(const std::vector<std::pair<std::string, int>>& takes, s
   return r;
 }
 
+// No single-view measure more than 3 px off, no 3D point more than 3 mm off, a jaw pose in
+// every frame.
+void ExpectEachMarkerOnItsBeadAndTheJawInEveryFrame(const FastestTakes& r) {
+  EXPECT_EQ(r.swaps, 0);
+  EXPECT_EQ(r.points_off, 0);
+  EXPECT_EQ(r.jaw_frames, r.frames);
+}
+
 // The six fastest takes of the corpus, 16 frames each, with the seeds of the corpus scratch
 // runs (take index + 1000, in which item a swapped).
 FastestTakes TrackTheFastestTakes(bool references_only) {
@@ -531,9 +539,7 @@ FastestTakes TrackTheFastestTakes(bool references_only) {
 // jaw's first frames and kept them (28 such measures in that take).
 TEST(Tracker, NoSingleViewSwapAndTheJawInEveryFrameOfTheFastestCorpusTakes) {
   const FastestTakes r = TrackTheFastestTakes(/*references_only=*/false);
-  EXPECT_EQ(r.swaps, 0);
-  EXPECT_EQ(r.points_off, 0);
-  EXPECT_EQ(r.jaw_frames, r.frames);
+  ExpectEachMarkerOnItsBeadAndTheJawInEveryFrame(r);
   EXPECT_LE(r.incisor_worst, 0.3);
 }
 
@@ -547,9 +553,7 @@ TEST(Tracker, NoSingleViewSwapAndTheJawInEveryFrameOfTheFastestCorpusTakes) {
 // poses in 49 of 544 frames over the 34 corpus takes; now none off and 544).
 TEST(Tracker, TheReferencesClicksAloneLabelTheFastestCorpusTakes) {
   const FastestTakes r = TrackTheFastestTakes(/*references_only=*/true);
-  EXPECT_EQ(r.swaps, 0);
-  EXPECT_EQ(r.points_off, 0);
-  EXPECT_EQ(r.jaw_frames, r.frames);
+  ExpectEachMarkerOnItsBeadAndTheJawInEveryFrame(r);
   EXPECT_LE(r.incisor_worst, 0.3);
   // Nearly as much measured as from every marker's clicks, and as accurately in 3D.
   const FastestTakes every = TrackTheFastestTakes(/*references_only=*/false);
@@ -586,9 +590,7 @@ TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
   const FastestTakes r = TrackTakes(takes, 12, /*references_only=*/true);
   EXPECT_EQ(r.first_frame_heads, 3);
   EXPECT_EQ(r.head_frames, r.frames);
-  EXPECT_EQ(r.swaps, 0);
-  EXPECT_EQ(r.points_off, 0);
-  EXPECT_EQ(r.jaw_frames, r.frames);
+  ExpectEachMarkerOnItsBeadAndTheJawInEveryFrame(r);
   EXPECT_GT(r.points, 3 * 12 * 24);
   // Each change on its own matters (printed: a later change may make one of them redundant).
   TrackerOptions no_noise;
