@@ -16,6 +16,20 @@ namespace {
 // The radius (px) of the grey disc drawn over a hidden bead.
 constexpr double kOccluderRadiusPx = 9;
 
+// The share of a disc of radius r covered by a disc of radius big_r whose centre is d away.
+double DiscOverlapShare(double r, double big_r, double d) {
+  if (r <= 0) return 0;
+  if (d >= r + big_r) return 0;
+  if (d <= std::abs(big_r - r)) return big_r >= r ? 1.0 : (big_r * big_r) / (r * r);
+  // The lens: two circular segments, one of each disc.
+  const double a = std::acos(std::clamp((d * d + r * r - big_r * big_r) / (2 * d * r), -1.0, 1.0));
+  const double b =
+      std::acos(std::clamp((d * d + big_r * big_r - r * r) / (2 * d * big_r), -1.0, 1.0));
+  const double lens =
+      r * r * (a - 0.5 * std::sin(2 * a)) + big_r * big_r * (b - 0.5 * std::sin(2 * b));
+  return std::clamp(lens / (std::numbers::pi * r * r), 0.0, 1.0);
+}
+
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 Eigen::Matrix3d RotY(double rad) {
@@ -391,6 +405,9 @@ FrameTruth SceneRenderer::Truth(int64_t frame, const FrameArticulation& articula
       if (!px) continue;
       p.projects[v] = true;
       p.image_px[v] = *px;
+      if (drawn)
+        p.radius_px[v] =
+            rig_.camera.fx_px * bead_r / (rig_.CamFromWorld(view) * p.world_mm.homogeneous()).z();
       bool vis = rig_.Region(view).Contains(*px) && !lost && !hidden[v];
       const Eigen::Vector3d to_cam_head = h_w.rotation * (camera_centre_[v] - p.world_mm);
       const double dist = to_cam_head.norm();
@@ -431,9 +448,15 @@ FrameTruth SceneRenderer::Truth(int64_t frame, const FrameArticulation& articula
     if (under == truth.points.end()) continue;
     for (int v = 0; v < 2; ++v) {
       if ((o.view && static_cast<int>(*o.view) != v) || !under->projects[v]) continue;
-      for (PointTruth& p : truth.points)
-        if (p.projects[v] && (p.image_px[v] - under->image_px[v]).norm() < kOccluderRadiusPx)
-          p.visible[v] = false;
+      for (PointTruth& p : truth.points) {
+        if (!p.projects[v]) continue;
+        const double d = (p.image_px[v] - under->image_px[v]).norm();
+        if (d < kOccluderRadiusPx) p.visible[v] = false;
+        if (p.drawn) {
+          p.covered[v] =
+              std::max(p.covered[v], DiscOverlapShare(p.radius_px[v], kOccluderRadiusPx, d));
+        }
+      }
     }
   }
   return truth;

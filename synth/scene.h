@@ -71,6 +71,13 @@ struct PointTruth {
                                                // view, not hidden by the head or an occlusion
   bool lost = false;                           // the bead fell off
   bool drawn = false;  // a bead drawn in the image (skin, ref, splint); incisor/lips: false
+  /// A drawn bead's silhouette radius (px) in each view where it projects.
+  std::array<double, 2> radius_px{0, 0};
+  /// The share of that silhouette's disc under an occluder's disc (SceneOptions::occlusions)
+  /// in each view, exact (the two discs' intersection), the largest over the occluders: 0 for
+  /// a bead clear of them. A bead whose centre is under one is not visible; one with a share
+  /// above 0 and its centre clear is visible but partly covered.
+  std::array<double, 2> covered{0, 0};
 };
 
 struct FrameTruth {

@@ -210,6 +210,46 @@ TEST(Scene, AnOccluderHidesThePointsItCovers) {
   EXPECT_GE(covered, 1);
 }
 
+// A bead's covered share is the area its disc shares with the occluder's (radius 9 px),
+// counted here on a fine grid of sub-pixel points over the bead's disc.
+TEST(Scene, ThePartlyCoveredShareIsTheDiscsOverlap) {
+  SceneOptions o;
+  o.occlusions.push_back({"skin12", 0, 0, false, calib::View::kProfile});
+  const SceneRenderer occluded(DefaultRig(), DefaultBeadLayout(), o);
+  const FrameTruth truth = occluded.Truth(0, GenerateSession({"a"}, 3, 1)[0]);
+  const PointTruth* under = nullptr;
+  for (const auto& p : truth.points)
+    if (p.name == "skin12") under = &p;
+  ASSERT_NE(under, nullptr);
+  EXPECT_DOUBLE_EQ(under->covered[1], 1.0);
+  EXPECT_DOUBLE_EQ(under->covered[0], 0.0);  // not occluded in the front view
+  int partly = 0;
+  for (const auto& p : truth.points) {
+    for (int v = 0; v < 2; ++v) {
+      if (!p.drawn || !p.projects[v]) {
+        EXPECT_EQ(p.covered[v], 0.0) << p.name;
+        continue;
+      }
+      const double r = p.radius_px[v];
+      ASSERT_GT(r, 0.5) << p.name;
+      constexpr int kSteps = 400;
+      int in = 0, inside = 0;
+      for (int iy = 0; iy < kSteps; ++iy)
+        for (int ix = 0; ix < kSteps; ++ix) {
+          const Eigen::Vector2d d(r * (2.0 * (ix + 0.5) / kSteps - 1),
+                                  r * (2.0 * (iy + 0.5) / kSteps - 1));
+          if (d.norm() > r) continue;
+          ++in;
+          inside += v == 1 && (p.image_px[v] + d - under->image_px[1]).norm() < 9.0;
+        }
+      const double share = static_cast<double>(inside) / in;
+      EXPECT_NEAR(p.covered[v], share, 0.005) << p.name << " view " << v;
+      partly += p.covered[v] > 0.01 && p.covered[v] < 0.99;
+    }
+  }
+  EXPECT_GE(partly, 1);  // skin17 beside skin12 in the profile view
+}
+
 TEST(Scene, UnknownOccludedMarkerIsAnInputError) {
   SceneOptions o;
   o.occlusions.push_back({"skin99", 0, 1, false, std::nullopt});
