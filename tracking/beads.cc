@@ -529,6 +529,11 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   BeadMeasurement early;
   const double r0 = prior.radius_px;
   ARTIFACE_CHECK(r0 > 0.5);
+  const double r_expected = prior.expected_radius_px;
+  auto expected_radius_ok = [&](double r) {
+    return r_expected <= 0 || (r >= opt.min_expected_radius_ratio * r_expected &&
+                               r <= opt.max_expected_radius_ratio * r_expected);
+  };
   const double ring_outer = r0 + opt.ring_gap_px + opt.ring_width_px;
   const double half = opt.search_radius_px + ring_outer + 1;
   const cv::Rect window = SearchWindow(bgr, prior, half);
@@ -857,7 +862,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       b.shaded = s.params;
       if ((need_contrast && b.contrast_grey < opt.min_contrast_grey) ||
           b.radius_px < opt.min_radius_ratio * r0 || b.radius_px > opt.max_radius_ratio * r0 ||
-          b.rms_residual > opt.max_rms_residual ||
+          !expected_radius_ok(b.radius_px) || b.rms_residual > opt.max_rms_residual ||
           (b.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1)
         return std::nullopt;
       b.status = BeadStatus::kFound;
@@ -1042,7 +1047,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // well, and a bead partly under an occluder or touching the lips is measured a pixel off.)
     const bool outline_ok =
         ok && inlier_fraction >= 0.6 && r >= opt.min_radius_ratio * r0 &&
-        r <= opt.max_radius_ratio * r0 && rms_ok &&
+        r <= opt.max_radius_ratio * r0 && expected_radius_ok(r) && rms_ok &&
         (!robust ||
          (opt.image_noise_grey > 0 && r >= 0.8 * r0 && r <= 1.2 * r0 &&
           chroma_scale <= opt.max_ring_noise_ratio * opt.image_noise_grey &&

@@ -53,6 +53,11 @@ struct BeadDetectorOptions {
   bool curved_background = true;
   /// Accepted fitted radius, as a fraction of the expected radius.
   double min_radius_ratio = 0.6, max_radius_ratio = 1.5;
+  /// And, where the radius the bead's diameter and depth give is known
+  /// (BeadPrior::expected_radius_px), as a fraction of that one. The prior's radius may be a
+  /// track's last measure, which the ratios above follow down; this bound does not move. A
+  /// disc fitted on an occluder's rim, or on a bead whose outline an occluder cuts, is small.
+  double min_expected_radius_ratio = 0.75, max_expected_radius_ratio = 1.33;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
   /// background is faint against the image noise (small beads, a view lit from behind) and
   /// the view's noise is known (`image_noise_grey`, chroma grey levels; 0: unknown), up to
