@@ -163,6 +163,13 @@ double Tracker::ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const {
   return z > 0 ? cameras_[v].intrinsics.fx_px * 0.5 * layout_.bead_diameter_mm / z : 0.0;
 }
 
+Eigen::Vector3d Tracker::JawDisplacementOfRest(size_t i,
+                                               const calib::Rigid3& head_from_splint) const {
+  // The splint frame at rest: the head's axes, its origin at the rest incisor.
+  const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
+  return head_from_splint * Eigen::Vector3d(rest - layout_.incisor_rest_head_mm) - rest;
+}
+
 std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
     const FrameGeometry& g, const std::vector<MarkerImages>& images) const {
   const size_t n = layout_.markers.size();
@@ -181,12 +188,10 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
     const Eigen::Vector3d guess = t.placed_mm ? *t.placed_mm : layout_.markers[i].rest_mm;
     std::optional<Eigen::Vector3d> world;
     if (options_.placement_along_jaw && g.jaw_valid) {
-      // The jaw's displacement of the marker's rest position since the rest pose (the splint
-      // frame at rest: the head's axes, its origin at the rest incisor): a skin marker of the
-      // lower face moves along it, by a fraction of it.
+      // The jaw's displacement of the marker's rest position since the rest pose: a skin
+      // marker of the lower face moves along it, by a fraction of it.
       const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
-      const Eigen::Vector3d moved =
-          g.head_from_splint * Eigen::Vector3d(rest - layout_.incisor_rest_head_mm);
+      const Eigen::Vector3d moved = rest + JawDisplacementOfRest(i, g.head_from_splint);
       if ((moved - rest).norm() >= options_.jaw_line_min_mm) {
         const Eigen::Vector3d from = g.world_from_head * rest;
         const Eigen::Vector3d along = g.world_from_head * moved - from;
@@ -624,6 +629,15 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       t.placed_anchors.clear();
       for (size_t j : neighbours_[i])
         if (placed[j]) t.placed_anchors.emplace_back(j, *placed[j]);
+      t.placed_jaw_mm.reset();
+      if (out.geometry.jaw_valid) {
+        const Eigen::Vector3d d = JawDisplacementOfRest(i, out.geometry.head_from_splint);
+        t.placed_jaw_mm = d;
+        if (d.norm() >= options_.jaw_line_min_mm) {
+          t.jaw_fraction = std::clamp(
+              (*placed[i] - layout_.markers[i].rest_mm).dot(d) / d.squaredNorm(), 0.0, 1.5);
+        }
+      }
     }
   }
   if (n_res > 0) q.rms_triangulation_residual_px = std::sqrt(ss / n_res);
@@ -927,6 +941,14 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
                           if (!g.markers[j].valid) return std::nullopt;
                           return g.markers[j].head_mm;
                         });
+      const MarkerTrack& t = tracks_[i];
+      if (!moved && g.head_valid && g.jaw_valid && options_.predict_along_jaw &&
+          m.kind == MarkerKind::kSkin && t.placed_mm && t.placed_jaw_mm && t.jaw_fraction &&
+          *t.jaw_fraction >= options_.jaw_line_min_fraction) {
+        moved = Eigen::Vector3d(
+            *t.placed_mm +
+            *t.jaw_fraction * (JawDisplacementOfRest(i, g.head_from_splint) - *t.placed_jaw_mm));
+      }
       if (!moved && g.head_valid && tracks_[i].placed_mm)
         moved = shifted(*tracks_[i].placed_mm, tracks_[i].placed_anchors,
                         [&](size_t j) { return placed_now[j]; });

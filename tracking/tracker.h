@@ -51,6 +51,15 @@ struct TrackerOptions {
   bool placement_along_jaw = true;
   double jaw_line_min_mm = 1.0;
   double jaw_line_min_fraction = 0.1;
+  /// A skin marker not measured in a view and last placed in a frame with a jaw pose is
+  /// searched for in re-acquisition where this frame's jaw pose moves it: its last placement
+  /// plus its fraction of the jaw's displacement of its rest position since then. Its
+  /// fraction is that displacement's share in its placement's offset from rest (from a frame
+  /// where the displacement is at least `jaw_line_min_mm`); only a marker the jaw moves by at
+  /// least `jaw_line_min_fraction` of it. (Else, or without a jaw pose, as its neighbours
+  /// placed then and now have moved: those of the chin move more with the jaw than a marker
+  /// above them, and in a fast opening that prediction overshot by 9 px.)
+  bool predict_along_jaw = true;
   /// In a frame where a view's noise is not known yet (the first), the references' fits its
   /// bound would have taken are made again with it, the noise taken from the ring noise of
   /// the beads just fitted there (Tracker::Track, step 1b): the first frame's head pose.
@@ -192,6 +201,10 @@ class Tracker {
     /// (marker, position; one-view ones included) have moved since.
     std::optional<Eigen::Vector3d> placed_mm;
     std::vector<std::pair<size_t, Eigen::Vector3d>> placed_anchors;
+    /// The jaw's displacement of the marker's rest position in the frame of placed_mm (if that
+    /// frame had a jaw pose), and the marker's fraction of it (TrackerOptions::predict_along_jaw).
+    std::optional<Eigen::Vector3d> placed_jaw_mm;
+    std::optional<double> jaw_fraction;
   };
 
   std::optional<Eigen::Vector3d> PredictWorld(size_t marker) const;
@@ -205,6 +218,9 @@ class Tracker {
   /// A bead's silhouette radius (px) in view v from its diameter and the depth of `world`;
   /// 0 if it is behind the camera.
   double ExpectedRadiusPx(size_t v, const Eigen::Vector3d& world) const;
+  /// How far the jaw pose `head_from_splint` moves marker i's rest position (head frame, mm)
+  /// from where the rest pose puts it.
+  Eigen::Vector3d JawDisplacementOfRest(size_t i, const calib::Rigid3& head_from_splint) const;
   void AssignBeads(int view, const std::vector<Eigen::Vector2d>& predicted,
                    const std::vector<double>& gates, TrackedFrame& out) const;
   /// The splint markers found by their colour in view v: the blobs of their colour within

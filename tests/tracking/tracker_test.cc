@@ -644,13 +644,19 @@ TEST(Tracker, TheReferencesClicksAloneLabelTheFastestCorpusTakes) {
 //   profile view drifted off its bead and no longer bounded skin11's search. Now a one-view
 //   marker is placed where its ray passes nearest to the jaw's displacement of its rest
 //   position (TrackerOptions::placement_along_jaw).
+// - item a, seed 4003 (2026-12-22): skin17's profile image on another bead, 21 px off, in
+//   frames 2-9. Its front fit at frame 1, on its bead, was refused 9.7 px from the
+//   re-acquisition's prediction: moved as its neighbours of the chin had, which the jaw moves
+//   more. Now it is moved by its own fraction of the jaw's displacement
+//   (TrackerOptions::predict_along_jaw).
 TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
-  const std::vector<std::pair<std::string, int>> takes{{"a", 3000}, {"a", 3003}, {"aRa", 3028}};
+  const std::vector<std::pair<std::string, int>> takes{
+      {"a", 3000}, {"a", 3003}, {"aRa", 3028}, {"a", 4003}};
   const FastestTakes r = TrackTakes(takes, 12, /*references_only=*/true);
-  EXPECT_EQ(r.first_frame_heads, 3);
+  EXPECT_EQ(r.first_frame_heads, 4);
   EXPECT_EQ(r.head_frames, r.frames);
   ExpectEachMarkerOnItsBeadAndTheJawInEveryFrame(r);
-  EXPECT_GT(r.points, 3 * 12 * 24);
+  EXPECT_GT(r.points, 4 * 12 * 24);
   // Each change on its own matters (printed: a later change may make one of them redundant).
   TrackerOptions no_noise;
   no_noise.noise_from_first_fits = false;
@@ -658,12 +664,15 @@ TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
   TrackerOptions no_jaw;
   no_jaw.placement_along_jaw = false;
   const FastestTakes b = TrackTakes({takes[2]}, 12, true, no_jaw, false);
+  TrackerOptions no_prediction;
+  no_prediction.predict_along_jaw = false;
+  const FastestTakes c = TrackTakes({takes[3]}, 12, true, no_prediction, false);
   std::printf(
       "without the first frame's noise (seed 3003): head in frame 0 %d, %d measures more than 3 "
       "px off; without the placement along the jaw (aRa, seed 3028): %d, %d 3D points more than 3 "
-      "mm "
+      "mm off; without the prediction along the jaw (a, seed 4003): %d measures more than 3 px "
       "off\n",
-      a.first_frame_heads, a.swaps, b.swaps, b.points_off);
+      a.first_frame_heads, a.swaps, b.swaps, b.points_off, c.swaps);
 }
 
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
