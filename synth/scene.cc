@@ -13,9 +13,6 @@
 namespace artiface::synth {
 namespace {
 
-// The radius (px) of the grey disc drawn over a hidden bead.
-constexpr double kOccluderRadiusPx = 9;
-
 // The share of a disc of radius r covered by a disc of radius big_r whose centre is d away.
 double DiscOverlapShare(double r, double big_r, double d) {
   if (r <= 0) return 0;
@@ -544,7 +541,6 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
   warp_.Apply(ideal, bgr);
 
   // 4. Beads at their exact distorted projections.
-  const double bead_r = 0.5 * layout_.bead_diameter_mm;
   const cv::Vec3b bead_colour(static_cast<uchar>(layout_.bead_bgr[0]),
                               static_cast<uchar>(layout_.bead_bgr[1]),
                               static_cast<uchar>(layout_.bead_bgr[2]));
@@ -557,11 +553,10 @@ FrameTruth SceneRenderer::Render(int64_t frame, const FrameArticulation& articul
       if (!p.visible[v]) continue;
       const auto view = static_cast<calib::View>(v);
       const Eigen::Matrix<double, 3, 4> cfw = rig_.CamFromWorld(view);
-      const double depth = (cfw * p.world_mm.homogeneous()).z();
       const Eigen::Vector3d light = (cfw.leftCols<3>() * light_in_world_).normalized();
       const bool on_splint = p.name.rfind("splint", 0) == 0;
-      DrawBead(bgr, p.image_px[v], k.fx_px * bead_r / depth, on_splint ? splint_bead : bead_colour,
-               light, options_.bead_supersample);
+      DrawBead(bgr, p.image_px[v], p.radius_px[v], on_splint ? splint_bead : bead_colour, light,
+               options_.bead_supersample);
     }
   }
   // Hidden (not lost) beads: draw the occluder, a grey disc over where the bead is.

@@ -37,6 +37,9 @@ calib::Rigid3 DefaultWorldFromHead();
 
 /// A marker hidden (something passes in front of it in one view or both) or lost (it falls
 /// off and is gone in every later frame) during frames [first_frame, last_frame].
+/// The radius (px) of the grey disc drawn over a hidden bead (Occlusion).
+inline constexpr double kOccluderRadiusPx = 9;
+
 struct Occlusion {
   std::string marker;  // e.g. "skin07"
   int64_t first_frame = 0;

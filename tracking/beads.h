@@ -57,6 +57,8 @@ struct BeadDetectorOptions {
   /// (BeadPrior::expected_radius_px), as a fraction of that one. The prior's radius may be a
   /// track's last measure, which the ratios above follow down; this bound does not move. A
   /// disc fitted on an occluder's rim, or on a bead whose outline an occluder cuts, is small.
+  /// (It applies to the fits whose radius is free: a fit with the radius held, such as the
+  /// shaded fit with a known lamp, passes it.)
   double min_expected_radius_ratio = 0.75, max_expected_radius_ratio = 1.33;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
   /// background is faint against the image noise (small beads, a view lit from behind) and

@@ -191,10 +191,11 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
       // The jaw's displacement of the marker's rest position since the rest pose: a skin
       // marker of the lower face moves along it, by a fraction of it.
       const Eigen::Vector3d& rest = layout_.markers[i].rest_mm;
-      const Eigen::Vector3d moved = rest + JawDisplacementOfRest(i, g.head_from_splint);
-      if ((moved - rest).norm() >= options_.jaw_line_min_mm) {
+      const Eigen::Vector3d displacement = JawDisplacementOfRest(i, g.head_from_splint);
+      if (displacement.norm() >= options_.jaw_line_min_mm) {
         const Eigen::Vector3d from = g.world_from_head * rest;
-        const Eigen::Vector3d along = g.world_from_head * moved - from;
+        const Eigen::Vector3d along =
+            g.world_from_head * Eigen::Vector3d(rest + displacement) - from;
         world = OnRayNearestToLine(cameras_[v], *images[i].image_px[v], from, along, 0.3,
                                    {options_.jaw_line_min_fraction, 1.5});
       }

@@ -102,10 +102,10 @@ struct TrackerOptions {
   double refine_step_px = 0.5;
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
-  /// Off by default: it makes each bead's centre more accurate (docs/tracking.md), but on the
-  /// tracker's hidden-bead test take it flags one visible bead image more as hidden (precision
-  /// 0.954 against 0.963; the same partly covered bead, skin17 in the profile view, in other
-  /// frames: the lamps change which of its fits pass the residual bound). The session pipeline
+  /// Off by default: it makes each bead's centre more accurate (docs/tracking.md); on the
+  /// tracker's hidden-bead test takes it flags the same hidden and clear images, and one more of
+  /// a partly covered bead's (skin17 in the profile view: the lamps change which of its fits
+  /// pass the residual bound). The session pipeline
   /// turns it on (no wrong identity over the 34-item session, tests/pipeline/identity_test.cc), as
   /// does `artiface track --lamps`.
   bool estimate_light = false;
@@ -202,7 +202,9 @@ class Tracker {
     std::optional<Eigen::Vector3d> placed_mm;
     std::vector<std::pair<size_t, Eigen::Vector3d>> placed_anchors;
     /// The jaw's displacement of the marker's rest position in the frame of placed_mm (if that
-    /// frame had a jaw pose), and the marker's fraction of it (TrackerOptions::predict_along_jaw).
+    /// frame had a jaw pose), and the marker's fraction of the displacement
+    /// (TrackerOptions::predict_along_jaw), from the last placement in a frame where the
+    /// displacement was at least jaw_line_min_mm: it may be older than placed_mm.
     std::optional<Eigen::Vector3d> placed_jaw_mm;
     std::optional<double> jaw_fraction;
   };

@@ -210,7 +210,7 @@ TEST(Scene, AnOccluderHidesThePointsItCovers) {
   EXPECT_GE(covered, 1);
 }
 
-// A bead's covered share is the area its disc shares with the occluder's (radius 9 px),
+// A bead's covered share is the area its disc shares with the occluder's (kOccluderRadiusPx),
 // counted here on a fine grid of sub-pixel points over the bead's disc.
 TEST(Scene, ThePartlyCoveredShareIsTheDiscsOverlap) {
   SceneOptions o;
@@ -240,7 +240,7 @@ TEST(Scene, ThePartlyCoveredShareIsTheDiscsOverlap) {
                                   r * (2.0 * (iy + 0.5) / kSteps - 1));
           if (d.norm() > r) continue;
           ++in;
-          inside += v == 1 && (p.image_px[v] + d - under->image_px[1]).norm() < 9.0;
+          inside += v == 1 && (p.image_px[v] + d - under->image_px[1]).norm() < kOccluderRadiusPx;
         }
       const double share = static_cast<double>(inside) / in;
       EXPECT_NEAR(p.covered[v], share, 0.005) << p.name << " view " << v;

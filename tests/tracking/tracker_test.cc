@@ -33,9 +33,11 @@ Tracker LabelledTracker(const synth::SceneRenderer& scene, const TrackingLayout&
 }
 
 // With or without the lamps (TrackerOptions::estimate_light: the shaded refinement of
-// locked-on beads); at most `max_partly_measured` partly covered images measured.
+// locked-on beads). The take has `partly_expected` partly covered images (below), of which at
+// most `max_partly_off` are measured more than kPartlyOffPx off.
 void FlagsHiddenBeadsAndResumesAfterABlankFrame(const synth::SceneOptions& options,
-                                                bool estimate_light, int max_partly_measured) {
+                                                bool estimate_light, int partly_expected,
+                                                int max_partly_off) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, options);
   const TrackingLayout layout =
@@ -67,11 +69,13 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(const synth::SceneOptions& optio
   int hidden = 0, flagged = 0, hit = 0, swaps = 0, found_after_blank = 0, found_frame0 = 0,
       found_before_blank = 1 << 20, head_frames = 0;
   // Partly covered: visible (the centre clear of every occluder) but at least kPartly of the
-  // disc under one. Such an image is neither counted as hidden nor as visible in the flags'
-  // precision and recall below (flagging it is as right as measuring it well: its outline is
-  // cut); its fate is counted on its own, and counted as visible in `strict_precision`.
-  constexpr double kPartly = 0.05;
-  int partly = 0, partly_flagged = 0, partly_measured = 0, flagged_clear = 0;
+  // disc under one; clear: less than that. A partly covered image is neither counted as
+  // hidden nor as visible in the flags' precision and recall below (flagging it is as right
+  // as measuring it well: its outline is cut); its fate is counted on its own (measured more
+  // than kPartlyOffPx off: neither flagged nor measured well), and counted as visible in
+  // `strict_precision`.
+  constexpr double kPartly = 0.05, kPartlyOffPx = 0.3;
+  int partly = 0, partly_flagged = 0, partly_measured = 0, partly_off = 0, flagged_clear = 0;
   double partly_sq = 0, partly_worst = 0;
   cv::Mat bgr;
   for (size_t f = 0; f < session.size(); ++f) {
@@ -109,6 +113,7 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(const synth::SceneOptions& optio
             ++partly_measured;
             partly_sq += e * e;
             partly_worst = std::max(partly_worst, e);
+            partly_off += e > kPartlyOffPx;
           }
           continue;
         }
@@ -151,15 +156,18 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(const synth::SceneOptions& optio
   std::printf(
       "tracker%s: %d marker images measured in frame 0 (of %zu x 2); hidden %d, flagged %d "
       "(%d of them visible), correct %d: precision %.3f recall %.3f; partly covered (%.2f of "
-      "the disc or more) %d: flagged %d, measured %d at %.3f px RMS (worst %.3f); precision "
-      "with those counted visible %.3f; swaps %d; measured in the 5 frames before the blank "
-      "frames: at least %d, in the frame after them: %d; a head frame in %d of %zu frames\n",
+      "the disc or more) %d: flagged %d, measured %d at %.3f px RMS (worst %.3f; %d more than "
+      "%.1f px off); precision with those counted visible %.3f; swaps %d; measured in the 5 "
+      "frames before the blank frames: at least %d, in the frame after them: %d; a head frame "
+      "in %d of %zu frames\n",
       estimate_light ? " (lamps)" : "", found_frame0, n, hidden, flagged, flagged_clear, hit,
       precision, recall, kPartly, partly, partly_flagged, partly_measured,
-      partly_measured > 0 ? std::sqrt(partly_sq / partly_measured) : 0.0, partly_worst,
-      strict_precision, swaps, found_before_blank, found_after_blank, head_frames, session.size());
+      partly_measured > 0 ? std::sqrt(partly_sq / partly_measured) : 0.0, partly_worst, partly_off,
+      kPartlyOffPx, strict_precision, swaps, found_before_blank, found_after_blank, head_frames,
+      session.size());
   EXPECT_GT(hidden, 50);
-  // The criterion, on the images that are hidden or clear of every occluder.
+  // The criterion, on the images that are hidden or clear (less than kPartly of the
+  // disc covered).
   EXPECT_GE(recall, 0.99);
   EXPECT_GE(precision, 0.99);
 
@@ -171,13 +179,15 @@ void FlagsHiddenBeadsAndResumesAfterABlankFrame(const synth::SceneOptions& optio
   // No marker takes another's bead (beads whose images overlap in a view, seen edge-on, are
   // not measured there).
   EXPECT_EQ(swaps, 0);
-  // Partly covered images: skin17, a fifth to a quarter of its disc under skin12's occluder,
-  // which in the profile view has the colour of the bead's unlit body (docs/tracking.md). Its
-  // outline is cut, and most of its fits are refused by their radius (below 0.75 of the one
-  // its depth gives); the others are measured 0.2-0.6 px off. These bounds guard what holds
-  // today; they are not the issue's: a partly covered bead should be flagged or measured to
-  // the precision of a clear one, and in 4-5 of its 21 frames it is neither.
-  EXPECT_LE(partly_measured, max_partly_measured);
+  // Partly covered images (in the first take): skin17, a fifth to a quarter of its disc under
+  // skin12's occluder, which in the profile view has the colour of the bead's unlit body
+  // (docs/tracking.md). Its outline is cut, and most of its fits are refused by their radius
+  // (below 0.75 of the one its depth gives); the others are measured 0.26-0.63 px off. These
+  // bounds guard what holds today; they are not the issue's: a partly covered bead should be
+  // flagged or measured to the precision of a clear one, and in a few of its 21 frames it is
+  // neither.
+  EXPECT_EQ(partly, partly_expected);
+  EXPECT_LE(partly_off, max_partly_off);
   EXPECT_LT(partly_worst, 0.7);
   // Tracking resumes after the blank frames (in the first take skin20 is lost by then).
   EXPECT_GE(found_after_blank, found_before_blank);
@@ -209,19 +219,20 @@ synth::SceneOptions OtherHiddenBeadsTake() {
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrame) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(HiddenBeadsTake(), /*estimate_light=*/false, 5);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(HiddenBeadsTake(), /*estimate_light=*/false, 21, 3);
 }
 
 TEST(Tracker, FlagsHiddenBeadsAndResumesAfterABlankFrameWithTheLamps) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(HiddenBeadsTake(), /*estimate_light=*/true, 4);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(HiddenBeadsTake(), /*estimate_light=*/true, 21, 3);
 }
 
 TEST(Tracker, FlagsHiddenBeadsOfAnotherTake) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(OtherHiddenBeadsTake(), /*estimate_light=*/false, 0);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(OtherHiddenBeadsTake(), /*estimate_light=*/false, 0,
+                                             0);
 }
 
 TEST(Tracker, FlagsHiddenBeadsOfAnotherTakeWithTheLamps) {
-  FlagsHiddenBeadsAndResumesAfterABlankFrame(OtherHiddenBeadsTake(), /*estimate_light=*/true, 0);
+  FlagsHiddenBeadsAndResumesAfterABlankFrame(OtherHiddenBeadsTake(), /*estimate_light=*/true, 0, 0);
 }
 
 TEST(Tracker, RejectsAFrameOfTheWrongSize) {
