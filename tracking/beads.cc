@@ -529,7 +529,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   BeadMeasurement early;
   const double r0 = prior.radius_px;
   ARTIFACE_CHECK(r0 > 0.5);
-  const double r_expected = prior.expected_radius_px;
+  const double r_expected = prior.expected_radius_px * opt.expected_radius_scale;
   auto expected_radius_ok = [&](double r) {
     return r_expected <= 0 || (r >= opt.min_expected_radius_ratio * r_expected &&
                                r <= opt.max_expected_radius_ratio * r_expected);

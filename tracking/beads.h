@@ -60,6 +60,10 @@ struct BeadDetectorOptions {
   /// (It applies to the fits whose radius is free: a fit with the radius held, such as the
   /// shaded fit with a known lamp, passes it.)
   double min_expected_radius_ratio = 0.75, max_expected_radius_ratio = 1.33;
+  /// The typical ratio of a fitted radius to the expected one in this view: the bound above is
+  /// taken relative to it (the tracker sets it where its median over a frame's beads is off 1:
+  /// a blur wider than `edge_sigma_px` makes every outline fit smaller).
+  double expected_radius_scale = 1.0;
   /// Maximum RMS residual of the fit, as a fraction of the background level; or, where the
   /// background is faint against the image noise (small beads, a view lit from behind) and
   /// the view's noise is known (`image_noise_grey`, chroma grey levels; 0: unknown), up to

@@ -350,6 +350,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       BeadPrior prior;
       BeadDetectorOptions bead_options = options_.bead;
       bead_options.image_noise_grey = noise_grey_[static_cast<size_t>(v)];
+      bead_options.expected_radius_scale = radius_scale_[static_cast<size_t>(v)];
       // The last measured radius, held within 0.8-1.25 of the one expected from the bead's
       // diameter and predicted depth: each measure may be a little small (accepted down to
       // min_radius_ratio of its prior), and taken as the next prior it would ratchet down.
@@ -660,6 +661,25 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
           out.beads[i][v].ring_noise_grey > 0)
         noise.push_back(out.beads[i][v].ring_noise_grey);
     if (noise.size() >= 5) noise_grey_[v] = UpperMedian(noise);
+  }
+  // The view's typical outline radius against the one the depth gives, for the next frame's
+  // radius bound: the median over its triangulated beads measured by their outline (at least
+  // 8), used where it is off 1 by more than radius_scale_tolerance.
+  for (size_t v = 0; v < 2; ++v) {
+    std::vector<double> ratio;
+    for (size_t i = 0; i < n; ++i) {
+      const BeadMeasurement& b = out.beads[i][v];
+      const MarkerPoint& m = out.geometry.markers[i];
+      if (!m.valid || !b.found() || b.used_brightness || out.flags[i].inconsistent) continue;
+      const double expected = ExpectedRadiusPx(v, m.world_mm);
+      if (expected > 0) ratio.push_back(b.radius_px / expected);
+    }
+    if (ratio.size() >= 8) {
+      const double median = UpperMedian(ratio);
+      radius_scale_[v] = std::abs(median - 1) > options_.radius_scale_tolerance
+                             ? std::clamp(median, 0.6, 1.4)
+                             : 1.0;
+    }
   }
 
   return out;
@@ -993,6 +1013,7 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       prior.shaded_fit = options_.shaded_fit[v];
       BeadDetectorOptions bead_options = options_.bead;
       bead_options.image_noise_grey = noise_grey_[v];
+      bead_options.expected_radius_scale = radius_scale_[v];
       bead_options.search_radius_px = options_.reacquire_radius_px;
       // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
       // splint markers' predictions bound the search (the skin beads' are stale here).

@@ -60,6 +60,13 @@ struct TrackerOptions {
   /// placed then and now have moved: those of the chin move more with the jaw than a marker
   /// above them, and in a fast opening that prediction overshot by 9 px.)
   bool predict_along_jaw = true;
+  /// The bead detector's bound on a fit's radius against the one its depth gives
+  /// (BeadDetectorOptions::min_expected_radius_ratio) is taken relative to the view's median
+  /// ratio of the two over the last frame's triangulated beads measured by their outline, when
+  /// that median is more than this away from 1: a blur wider than the detector's
+  /// `edge_sigma_px` makes every outline smaller (at 1.0 px against 0.7, the profile view's
+  /// median was 0.72-0.85, and the fixed bound refused a quarter of the marker points).
+  double radius_scale_tolerance = 0.1;
   /// In a frame where a view's noise is not known yet (the first), the references' fits its
   /// bound would have taken are made again with it, the noise taken from the ring noise of
   /// the beads just fitted there (Tracker::Track, step 1b): the first frame's head pose.
@@ -256,6 +263,10 @@ class Tracker {
   std::vector<MarkerTrack> tracks_;
   std::vector<std::vector<size_t>> neighbours_;  // per skin marker, the nearest at rest
   std::array<double, 2> noise_grey_{0, 0};  // per view, the beads' median ring noise (0: none yet)
+  /// Per view, the median ratio of the triangulated beads' outline radii to the radii their
+  /// depth gives, where it is off 1 by more than TrackerOptions::radius_scale_tolerance, else
+  /// 1 (BeadDetectorOptions::expected_radius_scale; 1 until measured).
+  std::array<double, 2> radius_scale_{1, 1};
   std::array<std::vector<char>, 2> overlap_at_rest_;  // per view and marker
   calib::Rigid3 world_from_head_;                     // last valid (or initial)
   std::optional<calib::Rigid3> head_from_splint_;
