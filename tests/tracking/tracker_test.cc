@@ -486,7 +486,7 @@ struct FastestTakes {
 // references only.
 FastestTakes TrackTakes(const std::vector<std::pair<std::string, int>>& takes, size_t frames,
                         bool references_only, const TrackerOptions& tracker_options = {},
-                        bool expect_coverage = true) {
+                        bool expect_coverage = true, double blur_sigma_px = 0) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const TrackingLayout layout =
       TrackingLayoutFromJson(synth::BeadLayoutToJson(synth_layout), "default");
@@ -496,6 +496,7 @@ FastestTakes TrackTakes(const std::vector<std::pair<std::string, int>>& takes, s
     ++r.takes;
     synth::SceneOptions so;
     so.seed = seed;
+    if (blur_sigma_px > 0) so.effects.blur_sigma_px = blur_sigma_px;
     const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
     const auto session = synth::GenerateSession({item}, kFrames, seed);
     TrackerOptions options = tracker_options;
@@ -684,6 +685,33 @@ TEST(Tracker, TheReferencesClicksAloneLabelFastTwelveFrameTakes) {
       "mm off; without the prediction along the jaw (a, seed 4003): %d measures more than 3 px "
       "off\n",
       a.first_frame_heads, a.swaps, b.swaps, b.points_off, c.swaps);
+}
+
+// The scene blurred by 1.0 px instead of 0.6, wider than the detector's edge spread (0.7 px):
+// every outline fit is smaller, and a fixed bound on the fitted radius against the one the
+// depth gives (0.75) refuses many good fits. Taken relative to the view's median ratio where
+// that is more than 0.1 off 1 (TrackerOptions::radius_scale_tolerance), the bound keeps most
+// of the measures that no bound at all gives, and no measure is on another bead.
+TEST(Tracker, TheRadiusBoundFollowsAWiderBlur) {
+  const std::vector<std::pair<std::string, int>> takes{{"a", 1003}, {"i", 1000}, {"apa", 1010}};
+  constexpr double kBlur = 1.0;
+  const FastestTakes with_scale = TrackTakes(takes, 16, false, {}, false, kBlur);
+  TrackerOptions fixed;
+  fixed.radius_scale_tolerance = 1e9;
+  const FastestTakes fixed_bound = TrackTakes(takes, 16, false, fixed, false, kBlur);
+  TrackerOptions unbounded;
+  unbounded.bead.min_expected_radius_ratio = 0;
+  unbounded.bead.max_expected_radius_ratio = 1e9;
+  const FastestTakes none = TrackTakes(takes, 16, false, unbounded, false, kBlur);
+  std::printf(
+      "blur %.1f px: marker points %d with the bound following the view (measures %d), %d with "
+      "the fixed bound (%d), %d without a bound (%d)\n",
+      kBlur, with_scale.points, with_scale.checked, fixed_bound.points, fixed_bound.checked,
+      none.points, none.checked);
+  EXPECT_EQ(with_scale.swaps, 0);
+  EXPECT_EQ(with_scale.points_off, 0);
+  EXPECT_GE(with_scale.points, 0.9 * none.points);
+  EXPECT_GT(with_scale.points, fixed_bound.points);
 }
 
 // A take run forward and back three times (228 frames; the chroma fit alone, as in
