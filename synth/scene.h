@@ -35,11 +35,11 @@ calib::MirrorRig DefaultRig(int width_px = 1280, int height_px = 720);
 /// camera, turned 20 degrees toward the mirror.
 calib::Rigid3 DefaultWorldFromHead();
 
-/// A marker hidden (something passes in front of it in one view or both) or lost (it falls
-/// off and is gone in every later frame) during frames [first_frame, last_frame].
 /// The radius (px) of the grey disc drawn over a hidden bead (Occlusion).
 inline constexpr double kOccluderRadiusPx = 9;
 
+/// A marker hidden (something passes in front of it in one view or both) or lost (it falls
+/// off and is gone in every later frame) during frames [first_frame, last_frame].
 struct Occlusion {
   std::string marker;  // e.g. "skin07"
   int64_t first_frame = 0;

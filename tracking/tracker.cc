@@ -955,25 +955,24 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
         if (count == 0) return std::nullopt;
         return Eigen::Vector3d(from + shift / count);
       };
-      std::optional<Eigen::Vector3d> moved;
-      if (g.head_valid && tracks_[i].head_mm)
-        moved = shifted(*tracks_[i].head_mm, tracks_[i].anchors,
-                        [&](size_t j) -> std::optional<Eigen::Vector3d> {
-                          if (!g.markers[j].valid) return std::nullopt;
-                          return g.markers[j].head_mm;
-                        });
       const MarkerTrack& t = tracks_[i];
-      if (!moved && g.head_valid && g.jaw_valid && options_.predict_along_jaw &&
-          m.kind == MarkerKind::kSkin && t.placed_mm && t.placed_jaw_mm && t.jaw_fraction &&
+      std::optional<Eigen::Vector3d> moved;
+      if (g.head_valid && t.head_mm)
+        moved = shifted(*t.head_mm, t.anchors, [&](size_t j) -> std::optional<Eigen::Vector3d> {
+          if (!g.markers[j].valid) return std::nullopt;
+          return g.markers[j].head_mm;
+        });
+      // (A jaw pose implies a head pose.)
+      if (!moved && g.jaw_valid && options_.predict_along_jaw && m.kind == MarkerKind::kSkin &&
+          t.placed_mm && t.placed_jaw_mm && t.jaw_fraction &&
           *t.jaw_fraction >= options_.jaw_line_min_fraction) {
         moved = Eigen::Vector3d(
             *t.placed_mm +
             *t.jaw_fraction * (JawDisplacementOfRest(i, g.head_from_splint) - *t.placed_jaw_mm));
       }
-      if (!moved && g.head_valid && tracks_[i].placed_mm)
-        moved = shifted(*tracks_[i].placed_mm, tracks_[i].placed_anchors,
-                        [&](size_t j) { return placed_now[j]; });
-      head = moved ? *moved : tracks_[i].head_mm ? *tracks_[i].head_mm : *tracks_[i].placed_mm;
+      if (!moved && g.head_valid && t.placed_mm)
+        moved = shifted(*t.placed_mm, t.placed_anchors, [&](size_t j) { return placed_now[j]; });
+      head = moved ? *moved : t.head_mm ? *t.head_mm : *t.placed_mm;
     } else if (Unplaced(i)) {
       continue;  // grown out from the markers found around it, below
     } else {

@@ -112,9 +112,8 @@ struct TrackerOptions {
   /// Off by default: it makes each bead's centre more accurate (docs/tracking.md); on the
   /// tracker's hidden-bead test takes it flags the same hidden and clear images, and one more of
   /// a partly covered bead's (skin17 in the profile view: the lamps change which of its fits
-  /// pass the residual bound). The session pipeline
-  /// turns it on (no wrong identity over the 34-item session, tests/pipeline/identity_test.cc), as
-  /// does `artiface track --lamps`.
+  /// pass the residual bound). The session pipeline turns it on (no wrong identity over the
+  /// 34-item session, tests/pipeline/identity_test.cc), as does `artiface track --lamps`.
   bool estimate_light = false;
   int light_min_beads = 8;
   /// One lamp lights the scene: the profile view's lamp direction is the front view's carried
