@@ -11,6 +11,7 @@
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tracking/normal.h"
 #include "util/error.h"
 
 namespace artiface::tracking {
@@ -52,8 +53,6 @@ double Median(std::vector<double>& v) {
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
 }
-
-double NormalCdf(double z) { return 0.5 * std::erfc(-z * M_SQRT1_2); }
 
 // A pixel's chroma `q` against the segment from the bead's chroma (none) to a background's
 // `bg`: how far along it and how far off it (grey levels; both 0 for a background without
@@ -949,8 +948,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
           const double dx = e.x - c.x(), dy = e.y - c.y();
           const double d = std::max(1e-6, std::sqrt(dx * dx + dy * dy));
           const double z = (r - d) * inv_sigma;
-          const double a = NormalCdf(z);
-          const double pdf = 0.3989422804014327 * std::exp(-0.5 * z * z) * inv_sigma;
+          double a, pdf;
+          NormalCdfAndPdf(z, &a, &pdf);
+          pdf *= inv_sigma;
           double model = (1 - a) * kb * e.chroma_level;
           const double g = -kb * e.chroma_level * pdf;  // d(model)/d(r - d)
           Vec j;

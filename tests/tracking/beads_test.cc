@@ -17,6 +17,7 @@
 #include "synth/image_effects.h"
 #include "synth/scene.h"
 #include "tests/tracking/scene_fixture.h"
+#include "tracking/normal.h"
 
 namespace artiface::tracking {
 namespace {
@@ -37,6 +38,29 @@ struct Rms {
 
 double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / M_PI;
+}
+
+// The outline fit's tabulated normal cdf and density against erfc and exp, on a grid of 1e-4
+// across the table's range and beyond it (where the exact functions are used).
+TEST(Normal, TheTableIsWithinItsStatedErrorOfErfcAndExp) {
+  double worst_cdf = 0, worst_pdf = 0;
+  for (int k = -100000; k <= 100000; ++k) {
+    const double z = k * 1e-4;
+    double cdf = 0, pdf = 0;
+    NormalCdfAndPdf(z, &cdf, &pdf);
+    worst_cdf = std::max(worst_cdf, std::abs(cdf - NormalCdf(z)));
+    worst_pdf = std::max(worst_pdf, std::abs(pdf - std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI)));
+  }
+  std::printf("tabulated normal over [-10, 10]: cdf within %.3g, density within %.3g\n", worst_cdf,
+              worst_pdf);
+  EXPECT_LT(worst_cdf, 3e-9);
+  EXPECT_LT(worst_pdf, 3e-9);
+  // The knots and the ends are exact to rounding; the cdf stays within [0, 1].
+  for (const double z : {-8.0, -3.0, 0.0, 0.03125, 7.96875}) {
+    double cdf = 0, pdf = 0;
+    NormalCdfAndPdf(z, &cdf, &pdf);
+    EXPECT_NEAR(cdf, NormalCdf(z), 1e-15) << z;
+  }
 }
 
 // The bead measure: every bead image of 12 rendered frames, predictions off by up to
