@@ -428,9 +428,13 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           cost = c1;
           lambda = std::max(1e-7, lambda * 0.3);
           improved = true;
-          // Converged: the centre moves by less than a few thousandths of a pixel, far below
-          // its noise (the tests' accuracy is that of stopping at 1e-4 px, with fewer renders).
-          if (step.head<3>().norm() < 3e-3) it = iterations;
+          // Converged: the centre (and a free radius) moved by less than a hundredth of a
+          // pixel, a quarter of a bead's measured precision; near the minimum the next step
+          // is far smaller. Stopping at 3e-3 px instead takes 24 % more renders and gives the
+          // tests' and the 34-item session's figures within their last digit (bead 2D
+          // 0.0391 against 0.0390 px, bead 3D 0.0462 mm both, identity 12252 against 12254
+          // points, none off).
+          if (step.head<3>().norm() < 1e-2) it = iterations;
         } else {
           lambda *= 8;
         }
