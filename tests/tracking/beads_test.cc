@@ -43,11 +43,13 @@ double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 // The outline fit's tabulated normal cdf and density against erfc and exp, on a grid of 1e-4
 // across the table's range and beyond it (where the exact functions are used).
 TEST(Normal, TheTableIsWithinItsStatedErrorOfErfcAndExp) {
-  double worst_cdf = 0, worst_pdf = 0;
+  double worst_cdf = 0, worst_pdf = 0, lowest = 1, highest = 0;
   for (int k = -100000; k <= 100000; ++k) {
     const double z = k * 1e-4;
     double cdf = 0, pdf = 0;
     NormalCdfAndPdf(z, &cdf, &pdf);
+    lowest = std::min(lowest, cdf);
+    highest = std::max(highest, cdf);
     worst_cdf = std::max(worst_cdf, std::abs(cdf - NormalCdf(z)));
     worst_pdf = std::max(worst_pdf, std::abs(pdf - std::exp(-0.5 * z * z) / std::sqrt(2 * M_PI)));
   }
@@ -55,7 +57,9 @@ TEST(Normal, TheTableIsWithinItsStatedErrorOfErfcAndExp) {
               worst_pdf);
   EXPECT_LT(worst_cdf, 3e-9);
   EXPECT_LT(worst_pdf, 3e-9);
-  // The knots and the ends are exact to rounding; the cdf stays within [0, 1].
+  EXPECT_GE(lowest, 0.0);
+  EXPECT_LE(highest, 1.0);
+  // At the knots, the table's own values.
   for (const double z : {-8.0, -3.0, 0.0, 0.03125, 7.96875}) {
     double cdf = 0, pdf = 0;
     NormalCdfAndPdf(z, &cdf, &pdf);
