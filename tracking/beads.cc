@@ -253,13 +253,16 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           }
           continue;
         }
-        double cover = 0, acc[kMaxShadings] = {0, 0, 0}, acc_light = 0, acc_spec = 0;
+        // Per lane, summed over the rows of sub-samples (then across the lanes): the shares,
+        // the shaded shares and the light's and the highlight's derivative terms.
+        A4 cover_v = A4::Zero(), acc_v[kMaxShadings] = {A4::Zero(), A4::Zero(), A4::Zero()};
+        A4 light_v = A4::Zero(), spec_v = A4::Zero();
         // A row of sub-samples at a time (kSs = 4 lanes). Each sub-sample covers a cell of
         // side 1/kSs: its share inside the silhouette is ramped linearly across the cell, so
         // that the model is continuous in the centre and the radius (a binary test would make
         // it piecewise constant, and its numeric derivatives zero or spikes). A sub-sample
         // beyond the ramp has no share (it adds zero), one inside its inner edge a share of
-        // 1; the shares are summed in the sub-samples' order.
+        // 1.
         const A4 dx = ((x - 0.5) + kSubOffsets) - cx;
         const A4 dx2 = dx.square(), nx = dx * inv_r;
         // A pixel whose sub-samples are all inside the ramp's inner edge has shares of 1 (as
@@ -271,10 +274,9 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           const A4 dist2 = dx2 + dy * dy;
           A4 w = A4::Ones();
-          if (!inside) {
-            const A4 ramp = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
-            w = (dist2 >= r_out2).select(A4::Zero(), (dist2 <= r_in2).select(1.0, ramp));
-          }
+          // (The ramp is 0 beyond r_out and 1 within r_in by itself; without a select, which
+          // Eigen 3.4 evaluates one lane at a time, the expression is vectorised.)
+          if (!inside) w = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
           const A4 nz = -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
           const double ny = dy * inv_r;
           for (int s = 0; s < num; ++s) {
@@ -287,31 +289,32 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
             } else {
               for (int i = 0; i < kSs; ++i) spec(i) = std::pow(spec(i), specular_exponent);
             }
-            const A4 term = w * ((sh.f0 + lambert.max(0.0)) + sh.ks * spec);
-            for (int i = 0; i < kSs; ++i) acc[s] += term(i);
+            acc_v[s] += w * ((sh.f0 + lambert.max(0.0)) + sh.ks * spec);
             if constexpr (kWithPlanes) {
               if (known_light) {
                 const A4 lit =
                     (known_light->x() * nx + known_light->y() * ny) + known_light->z() * nz;
-                const A4 t_light = (lambert > 0).select(w * lit, 0.0);
-                for (int i = 0; i < kSs; ++i) acc_light += t_light(i);
+                // (Where this plane is used the light's strength is positive, so that the
+                // Lambertian term is lit exactly where `lit` is: no select, see above.)
+                light_v += w * lit.max(0.0);
               }
-              const A4 t_spec = w * spec;
-              for (int i = 0; i < kSs; ++i) acc_spec += t_spec(i);
+              spec_v += w * spec;
             }
           }
-          for (int i = 0; i < kSs; ++i) cover += w(i);
+          cover_v += w;
         }
+        const double cover = cover_v.sum();
         const double a = cover / (kSs * kSs);
         for (int s = 0; s < num; ++s) {
           // The sensor saturates (a white highlight clips at 255 in every channel).
-          const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc[s] / cover : 0.0);
+          const double acc = acc_v[s].sum();
+          const double v = (1 - a) * bg[o] + (cover > 0 ? a * acc / cover : 0.0);
           const bool clipped = v > saturation;
           sharp[s * area + o] = clipped ? saturation : v;
           if constexpr (kWithPlanes) {
             sharp[1 * area + o] = clipped ? 0.0 : a;
-            sharp[2 * area + o] = clipped ? 0.0 : acc_light / (kSs * kSs);
-            sharp[3 * area + o] = clipped ? 0.0 : acc_spec / (kSs * kSs);
+            sharp[2 * area + o] = clipped ? 0.0 : light_v.sum() / (kSs * kSs);
+            sharp[3 * area + o] = clipped ? 0.0 : spec_v.sum() / (kSs * kSs);
           }
         }
       }
