@@ -194,8 +194,7 @@ std::vector<std::optional<Eigen::Vector3d>> Tracker::Placements(
       const Eigen::Vector3d displacement = JawDisplacementOfRest(i, g.head_from_splint);
       if (displacement.norm() >= options_.jaw_line_min_mm) {
         const Eigen::Vector3d from = g.world_from_head * rest;
-        const Eigen::Vector3d along =
-            g.world_from_head * Eigen::Vector3d(rest + displacement) - from;
+        const Eigen::Vector3d along = g.world_from_head.rotation * displacement;
         world = OnRayNearestToLine(cameras_[v], *images[i].image_px[v], from, along, 0.3,
                                    {options_.jaw_line_min_fraction, 1.5});
       }
