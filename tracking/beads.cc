@@ -12,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "tracking/normal.h"
+#include "tracking/sphere_table.h"
 #include "util/error.h"
 
 namespace artiface::tracking {
@@ -193,14 +194,22 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   // direction need a render each (forward differences): with a known lamp, 2 renders per
   // iteration instead of 5. A model is box-sized planes: the blurred value (plane 0), then
   // the derivatives in f0, the light's strength and the highlight's (planes 1-3).
-  constexpr int kPlanes = 4;
-  constexpr int kPlaneOf[kParams] = {0, 0, 0, 1, 2, 0, 0, 3};  // 0: not a plane
+  // With a known lamp (and a positive strength along it), the model comes from the pixel
+  // integrals tabulated for that lamp and the held radius (ShadedSphereTable), which give its
+  // derivatives in the centre too: planes 4 and 5, so that no column needs a render of its own.
+  constexpr int kPlanes = 6;
+  constexpr int kPlaneOf[kParams] = {4, 5, 0, 1, 2, 0, 0, 3};  // 0: not a plane
+  const ShadedSphereTable* table =
+      known_light ? &CachedShadedSphereTable(*known_light, r0, specular_exponent) : nullptr;
+  // The radius held with a known lamp: the table's (within 0.25 % of r0).
+  const double r_held = table ? table->radius_px() : r0;
+  auto tabulated = [&](const Vec8& p) { return table != nullptr && p(4) > 0; };
   std::vector<double> sharp(kPlanes * area), tmp(kPlanes * area);
   std::vector<double> model_cur(kPlanes * area), model_try(kPlanes * area), model_fd(area);
   // Whether column k is rendered as a plane at p (else differenced). (A negative strength
   // would turn the light, and the highlight with it.)
   auto linear = [&](int k, const Vec8& p) {
-    return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0);
+    return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0) || (k < 2 && tabulated(p));
   };
   // The residual pixels: the edge band, without the highlight's core or the box's border.
   std::vector<size_t> pix;
@@ -338,11 +347,41 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
                kernel[4] * q[2 * st];
     }
   };
+  // The model from the table: per pixel, (1 - covered) of the background, the ambient level on
+  // the covered share, the lamp's strength on the lit share and the highlight's on its share;
+  // with `kWithPlanes`, those shares and the model's derivatives in the centre (planes 1-5).
+  auto render_table = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
+    constexpr bool kWithPlanes = decltype(with_planes)::value;
+    const double f0 = p(3), strength = p(4), ks = p(7);
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x) {
+        const size_t o = at(y, x);
+        double t[3], tx[3], ty[3];
+        table->Sample(x - p(0), y - p(1), t, tx, ty);
+        const double v = (1 - t[0]) * bg[o] + f0 * t[0] + strength * t[1] + ks * t[2];
+        const bool clipped = v > saturation;
+        sharp[o] = clipped ? saturation : v;
+        if constexpr (kWithPlanes) {
+          const double k = clipped ? 0.0 : 1.0;
+          sharp[1 * area + o] = k * t[0];
+          sharp[2 * area + o] = k * t[1];
+          sharp[3 * area + o] = k * t[2];
+          // d/dcx = -d/dux.
+          sharp[4 * area + o] = -k * ((f0 - bg[o]) * tx[0] + strength * tx[1] + ks * tx[2]);
+          sharp[5 * area + o] = -k * ((f0 - bg[o]) * ty[0] + strength * ty[1] + ks * ty[2]);
+        }
+      }
+    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) blur_plane(k, model.data() + k * area);
+  };
   auto render = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
     constexpr bool kWithPlanes = decltype(with_planes)::value;
+    if (tabulated(p)) {
+      render_table(p, model, with_planes);
+      return;
+    }
     const Shading sh = shading_of(p);
     render_sharp(p(0), p(1), std::max(0.3, p(2)), &sh, 1, with_planes);
-    for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) {
+    for (int k = 0; k < (kWithPlanes ? 4 : 1); ++k) {
       if (k == 2 && !linear(4, p)) continue;  // no plane for the light's strength
       blur_plane(k, model.data() + k * area);
     }
@@ -460,7 +499,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     if (warm_centre && (*warm_centre - start).norm() < 1.0)
       cw = *warm_centre - Eigen::Vector2d(bx0, by0);
     Vec8 p;
-    p << cw.x(), cw.y(), known_light ? r0 : warm->radius_px, warm->ambient, warm->light.x(),
+    p << cw.x(), cw.y(), known_light ? r_held : warm->radius_px, warm->ambient, warm->light.x(),
         warm->light.y(), warm->light.z(), warm->highlight;
     if (known_light) p.segment<2>(5).setZero();
     run(p);
@@ -473,7 +512,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     if (si == 1 && rms_of(best_cost) <= second_start_rms) break;
     const Eigen::Vector3d& l0 = starts[si];
     Vec8 p;
-    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+    p << c0.x(), c0.y(), r_held, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
     if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
     run(p);
   }

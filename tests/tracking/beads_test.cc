@@ -18,6 +18,7 @@
 #include "synth/scene.h"
 #include "tests/tracking/scene_fixture.h"
 #include "tracking/normal.h"
+#include "tracking/sphere_table.h"
 
 namespace artiface::tracking {
 namespace {
@@ -65,6 +66,74 @@ TEST(Normal, TheTableIsWithinItsStatedErrorOfErfcAndExp) {
     NormalCdfAndPdf(z, &cdf, &pdf);
     EXPECT_NEAR(cdf, NormalCdf(z), 1e-15) << z;
   }
+}
+
+// The shaded fit's pixel integrals for a known lamp and a held radius, tabulated every 1/8 px,
+// against their direct evaluation from the 4x4 sub-samples: the same at the table's points,
+// within the stated interpolation error between them (first order: each sub-sample's ramp is
+// clamped, so the integrals have kinks), zero where the direct ones are; the derivatives
+// those of the interpolation.
+TEST(SphereTable, MatchesTheDirectPixelIntegrals) {
+  const Eigen::Vector3d light = Eigen::Vector3d(0.3, -0.4, -0.8).normalized();
+  std::mt19937 rng(5);
+  for (const double radius : {2.5, 4.0, 6.3}) {
+    const ShadedSphereTable table(light, radius, 32);
+    std::uniform_real_distribution<double> offset(-radius - 1.5, radius + 1.5);
+    double worst_grid = 0, worst = 0, worst_slope = 0, ss = 0;
+    int n = 0;
+    for (int k = 0; k < 20000; ++k) {
+      const double ux = offset(rng), uy = offset(rng);
+      double value[3], dx[3], dy[3], direct[3];
+      table.Sample(ux, uy, value, dx, dy);
+      ShadedSphereTable::Direct(light, radius, 32, ux, uy, direct);
+      for (int c = 0; c < 3; ++c) {
+        worst = std::max(worst, std::abs(value[c] - direct[c]));
+        ss += (value[c] - direct[c]) * (value[c] - direct[c]);
+        ++n;
+      }
+      // On a row of the grid: the value at the nearest point, the slope between the two.
+      const double gy = std::round(uy * 8) / 8, x0 = std::floor(ux * 8) / 8, x1 = x0 + 0.125;
+      double left[3], right[3];
+      table.Sample(ux, gy, value, dx, dy);
+      ShadedSphereTable::Direct(light, radius, 32, x0, gy, left);
+      ShadedSphereTable::Direct(light, radius, 32, x1, gy, right);
+      double at_point[3], unused[3], unused2[3];
+      table.Sample(x0, gy, at_point, unused, unused2);
+      for (int c = 0; c < 3; ++c) {
+        worst_grid = std::max(worst_grid, std::abs(at_point[c] - left[c]));
+        if (std::abs(x1) < table.extent_px() && std::abs(x0) < table.extent_px())
+          worst_slope = std::max(worst_slope, std::abs(dx[c] - 8 * (right[c] - left[c])));
+      }
+    }
+    const double rms = std::sqrt(ss / n);
+    std::printf(
+        "sphere table, radius %.1f px: at its points within %.2g, between them %.3g "
+        "RMS, %.3g at worst; slopes within %.2g\n",
+        radius, worst_grid, rms, worst, worst_slope);
+    EXPECT_LT(worst_grid, 1e-6);  // float storage
+    EXPECT_LT(rms, 4e-3);
+    EXPECT_LT(worst, 0.03);
+    EXPECT_LT(worst_slope, 1e-4);
+    // Beyond the extent, nothing; the direct integrals are zero there too.
+    double value[3], dx[3], dy[3], direct[3];
+    for (const double u : {table.extent_px(), table.extent_px() + 0.01}) {
+      table.Sample(u, 0.2, value, dx, dy);
+      ShadedSphereTable::Direct(light, radius, 32, u, 0.2, direct);
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_EQ(value[c], 0.0);
+        EXPECT_EQ(direct[c], 0.0);
+      }
+    }
+    // Near the centre the pixel is covered: a share of 1.
+    table.Sample(0.03, -0.07, value, dx, dy);
+    EXPECT_NEAR(value[0], 1.0, 1e-6);
+  }
+  // The cache: the radius rounded to within 0.25 %, one table for one lamp and radius.
+  const ShadedSphereTable& a = CachedShadedSphereTable(light, 4.0, 32);
+  EXPECT_NEAR(a.radius_px(), 4.0, 0.0025 * 4.0);
+  EXPECT_EQ(&a, &CachedShadedSphereTable(light, 4.0, 32));
+  EXPECT_NE(&a, &CachedShadedSphereTable(-light, 4.0, 32));
+  EXPECT_NE(&a, &CachedShadedSphereTable(light, 4.1, 32));
 }
 
 // The bead measure: every bead image of 12 rendered frames, predictions off by up to

@@ -1,0 +1,55 @@
+// The shaded-sphere model's pixel integrals, tabulated over a pixel's offset from the sphere's
+// centre, for the fit with the view's lamp known and the radius held (beads.cc).
+//
+// The bead model (FitShadedSphere) renders a pixel as 4x4 sub-samples: each adds its share of
+// the silhouette (a linear ramp across its cell), and, weighted by that share, the Lambertian
+// term toward the lamp and the Blinn-Phong highlight, in the orthographic normals of the disc.
+// With the lamp's direction and the radius held, each of these three pixel integrals (the
+// share covered, the lit share, the highlight's share) is a function of the pixel's offset u
+// from the centre alone. Tabulated every 1/8 px, the 4x4 sub-samples of every table point lie
+// on that grid (at odd multiples of 1/8 from it), so that the table is built from one
+// evaluation of the sub-sample terms per grid point and separable sums. Between the points
+// the table interpolates bilinearly, which also gives the model's derivatives in the centre.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace artiface::tracking {
+
+class ShadedSphereTable {
+ public:
+  /// Sub-samples per pixel side (as the direct render) and table points per pixel.
+  static constexpr int kSubsamples = 4;
+  static constexpr int kPointsPerPx = 8;
+
+  /// `light`: the direction toward the lamp in the camera frame (z forward; made unit).
+  ShadedSphereTable(const Eigen::Vector3d& light, double radius_px, double specular_exponent);
+
+  /// The three integrals at offset (ux, uy) = pixel - centre (px), each a share of the pixel:
+  /// covered, covered times max(0, lamp . normal), covered times the highlight; with their
+  /// derivatives in ux and in uy. All zero beyond `extent_px()` on either axis.
+  void Sample(double ux, double uy, double value[3], double d_ux[3], double d_uy[3]) const;
+
+  /// The same integrals evaluated from the pixel's sub-samples directly.
+  static void Direct(const Eigen::Vector3d& light, double radius_px, double specular_exponent,
+                     double ux, double uy, double value[3]);
+
+  double radius_px() const { return radius_; }
+  double extent_px() const { return extent_; }
+
+ private:
+  double radius_ = 0, extent_ = 0;
+  int half_ = 0, side_ = 0;   // grid points -half_..half_ per axis
+  std::vector<float> table_;  // per point, the three integrals
+};
+
+/// The table for `light` and a radius near `radius_px`: the radius rounded to a grid of
+/// kRadiusStep in its logarithm (within 0.25 % of it), so that the fits of a bead whose depth
+/// changes a little share one table. Tables are kept per thread (the last 128 used).
+const ShadedSphereTable& CachedShadedSphereTable(const Eigen::Vector3d& light, double radius_px,
+                                                 double specular_exponent);
+inline constexpr double kRadiusStep = 0.005;
+
+}  // namespace artiface::tracking
