@@ -845,10 +845,16 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     auto f_core_estimate = [&](const Eigen::Vector2d& centre) {
       double s = 0;
       int k = 0;
-      for (int y = 0; y < h; ++y)
-        for (int x = 0; x < w; ++x)
+      // (The pixels within 0.6 r0 of the centre: those of its bounding box.)
+      const double reach = 0.6 * r0;
+      const int y0 = std::max(0, static_cast<int>(std::floor(centre.y() - reach))),
+                y1 = std::min(h - 1, static_cast<int>(std::ceil(centre.y() + reach)));
+      const int x0 = std::max(0, static_cast<int>(std::floor(centre.x() - reach))),
+                x1 = std::min(w - 1, static_cast<int>(std::ceil(centre.x() + reach)));
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x)
           if (std::sqrt((x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y())) <
-              0.6 * r0) {
+              reach) {
             s += alpha_at(x, y);
             ++k;
           }
