@@ -624,10 +624,17 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   }
   const bool coloured = hue.norm() > 0.2 * std::sqrt(prior.colour_bgr.dot(prior.colour_bgr));
   if (coloured) hue.normalize();
+  const int ri = static_cast<int>(std::floor(r0));
+  const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
+  const int px = static_cast<int>(std::lround(pred.x())),
+            py = static_cast<int>(std::lround(pred.y()));
+  // (Read by the coarse search's discs and the centroid around its centre, within
+  // s_r + ri + 1 px of the prediction on each axis: elsewhere it stays 0.)
   std::vector<float> cover(static_cast<size_t>(w * h));
-  for (int y = 0; y < h; ++y) {
+  const int reach = s_r + ri + 1;
+  for (int y = std::max(0, py - reach); y <= std::min(h - 1, py + reach); ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
-    for (int x = 0; x < w; ++x) {
+    for (int x = std::max(0, px - reach); x <= std::min(w - 1, px + reach); ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
       cover[static_cast<size_t>(y * w + x)] =
@@ -635,16 +642,12 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
                                       : std::sqrt(d0 * d0 + d1 * d1 + d2 * d2));
     }
   }
-  const int ri = static_cast<int>(std::floor(r0));
   std::vector<int> disc;  // offsets inside the disc of radius r0
   for (int dy = -ri; dy <= ri; ++dy)
     for (int dx = -ri; dx <= ri; ++dx)
       if (dx * dx + dy * dy <= r0 * r0) disc.push_back(dy * w + dx);
   // Calls f(cx, cy) for every integer centre within the search radius of the prediction
   // whose disc of `margin` px stays inside the window.
-  const int s_r = static_cast<int>(std::ceil(opt.search_radius_px));
-  const int px = static_cast<int>(std::lround(pred.x())),
-            py = static_cast<int>(std::lround(pred.y()));
   auto for_each_centre = [&](int margin, auto&& f) {
     for (int cy = py - s_r; cy <= py + s_r; ++cy)
       for (int cx = px - s_r; cx <= px + s_r; ++cx) {
@@ -735,9 +738,20 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       double dx, dy, bar;
       Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
     };
+    // The window's rows and columns within `reach` of the start (a disc's bounding box).
+    struct Span {
+      int x0, x1, y0, y1;
+    };
+    auto span_within = [&](double reach) {
+      return Span{std::max(0, static_cast<int>(std::floor(c.x() - reach))),
+                  std::min(w - 1, static_cast<int>(std::ceil(c.x() + reach))),
+                  std::max(0, static_cast<int>(std::floor(c.y() - reach))),
+                  std::min(h - 1, static_cast<int>(std::ceil(c.y() + reach)))};
+    };
     std::vector<RingPixel> ring;
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
+    const Span ring_span = span_within(ring_out);
+    for (int y = ring_span.y0; y <= ring_span.y1; ++y)
+      for (int x = ring_span.x0; x <= ring_span.x1; ++x) {
         const double dx = x - c.x(), dy = y - c.y();
         const double d2 = dx * dx + dy * dy;
         if (d2 < ring_in * ring_in || d2 > ring_out * ring_out) continue;
@@ -876,8 +890,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     const bool model_highlight = opt.model_highlight && wdir.cross(white).norm() > 0.2;
     const double band_in = model_highlight ? 0.0 : std::max(0.0, r0 - 1.6),
                  band_out = r0 + opt.ring_gap_px;
-    for (int y = 0; y < h; ++y)
-      for (int x = 0; x < w; ++x) {
+    const Span band_span = span_within(band_out);
+    for (int y = band_span.y0; y <= band_span.y1; ++y)
+      for (int x = band_span.x0; x <= band_span.x1; ++x) {
         const double dx = x - c.x(), dy = y - c.y();
         const double d2 = dx * dx + dy * dy;
         if (d2 < band_in * band_in || d2 > band_out * band_out) continue;
