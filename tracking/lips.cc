@@ -172,14 +172,13 @@ void MorphDisc5(const cv::Mat& src, cv::Mat& dst) {
   for (int j = 0; j < h + 2; ++j) {
     const uchar* p = &pad[static_cast<size_t>(j + 1) * pw];
     uchar* o = &hor[static_cast<size_t>(j) * w];
-    for (int i = 0; i < w; ++i)
-      o[i] = op(op(op(p[i], p[i + 1]), op(p[i + 2], p[i + 3])), p[i + 4]);
+    for (int i = 0; i < w; ++i) o[i] = op(op(op(p[i], p[i + 1]), op(p[i + 2], p[i + 3])), p[i + 4]);
   }
   dst.create(h, w, CV_8U);
   for (int j = 0; j < h; ++j) {
     const uchar* a = &hor[static_cast<size_t>(j) * w];  // row j - 1
     const uchar* b = a + w;
-    const uchar* c = b + w;                                     // row j + 1
+    const uchar* c = b + w;                                      // row j + 1
     const uchar* t = &pad[static_cast<size_t>(j) * pw + 2];      // row j - 2
     const uchar* d = &pad[static_cast<size_t>(j + 4) * pw + 2];  // row j + 2
     uchar* o = dst.ptr<uchar>(j);
@@ -196,10 +195,10 @@ void CloseDisc5(const cv::Mat& src, cv::Mat& dst) {
 
 struct ViewWork {
   cv::Rect region, roi;
-  cv::Mat f;        // CV_32F, the level along the key's chroma direction, over the roi
-  cv::Mat lips;     // CV_8U, 255 on the lip region (lips and opening), over the roi
-  cv::Mat dark;     // CV_8U, 255 on opening pixels of the lip region
-  cv::Mat lip_map;  // CV_32F, the lips' local level (RefineContour), near the contour
+  cv::Mat f;                 // CV_32F, the level along the key's chroma direction, over the roi
+  cv::Mat lips;              // CV_8U, 255 on the lip region (lips and opening), over the roi
+  cv::Mat dark;              // CV_8U, 255 on opening pixels of the lip region
+  cv::Mat lip_map;           // CV_32F, the lips' local level (RefineContour), near the contour
   cv::Point lip_map_origin;  // lip_map's (0, 0) in roi coordinates
   std::vector<cv::Point> pixel_contour;  // roi coordinates
   std::vector<Eigen::Vector2d> outer;    // sub-pixel, image coordinates
@@ -404,9 +403,8 @@ LipStatus SegmentRoi(const cv::Mat& bgr, const Key& key, const LipOptions& o,
   // box grown by 4 px alone: what lies further is 0 before and after the dilation, and the
   // erosion near the grown box's edge keeps those 0 pixels 0.
   {
-    const cv::Rect grown =
-        cv::Rect(sbox.x - 4, sbox.y - 4, sbox.width + 8, sbox.height + 8) &
-        cv::Rect(0, 0, roi.width, roi.height);
+    const cv::Rect grown = cv::Rect(sbox.x - 4, sbox.y - 4, sbox.width + 8, sbox.height + 8) &
+                           cv::Rect(0, 0, roi.width, roi.height);
     cv::Mat closed_u;
     CloseDisc5(u(grown), closed_u);
     closed_u.copyTo(u(grown));
@@ -492,10 +490,9 @@ void RefineContour(ViewWork& w) {
     const int x0 = need.x / 32 * 32;
     const cv::Rect crop(x0, need.y, all.width - x0, need.height);
     constexpr int kReach = 20;
-    const cv::Rect band =
-        cv::Rect(crop.x - kReach, crop.y - kReach, crop.width + 2 * kReach,
-                 crop.height + 2 * kReach) &
-        all;
+    const cv::Rect band = cv::Rect(crop.x - kReach, crop.y - kReach, crop.width + 2 * kReach,
+                                   crop.height + 2 * kReach) &
+                          all;
     const cv::Mat f_band = w.f(band);
     cv::Mat core(band.size(), CV_32F);
     const float strong = static_cast<float>(0.75 * w.lip_level);
@@ -548,10 +545,9 @@ void RefineContour(ViewWork& w) {
     const Eigen::Vector2d in_probe = p - 2.0 * nrm;
     const int ix = std::clamp(static_cast<int>(std::lround(in_probe.x())), 0, w.dark.cols - 1),
               iy = std::clamp(static_cast<int>(std::lround(in_probe.y())), 0, w.dark.rows - 1);
-    const double inside =
-        w.dark.at<uchar>(iy, ix)
-            ? (prof[0] + prof[1] + prof[2]) / 3
-            : w.lip_map.at<float>(iy - w.lip_map_origin.y, ix - w.lip_map_origin.x);
+    const double inside = w.dark.at<uchar>(iy, ix) ? (prof[0] + prof[1] + prof[2]) / 3
+                                                   : w.lip_map.at<float>(iy - w.lip_map_origin.y,
+                                                                         ix - w.lip_map_origin.x);
     const double outside = (prof[kSamples - 1] + prof[kSamples - 2] + prof[kSamples - 3]) / 3;
     if (inside - outside < min_contrast) continue;
     const double level = 0.5 * (inside + outside);
@@ -1151,7 +1147,17 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
         };
         double glo = g(lo), ghi = g(hi);
         if (std::isnan(glo) || std::isnan(ghi) || glo * ghi > 0) continue;
+        // Bisection; once the bracket lies within one cell of the grid, where both the ray's
+        // depth and the grid's are linear in y, the root is where the line through the two
+        // ends crosses zero (where the bisection's 30 halvings would end, within 2e-8 of the
+        // range).
+        auto cell = [&](double y) { return std::floor((y - grid.y0) * kPerGridStep); };
+        double y = kNaN;
         for (int it = 0; it < 30; ++it) {
+          if (cell(lo) == cell(hi) && glo != ghi) {
+            y = lo - glo * (hi - lo) / (ghi - glo);
+            break;
+          }
           const double mid = 0.5 * (lo + hi);
           const double gm = g(mid);
           if (std::isnan(gm)) break;
@@ -1160,9 +1166,10 @@ LipResult MeasureLips(const cv::Mat& bgr, const std::array<calib::ViewCamera, 2>
             glo = gm;
           } else {
             hi = mid;
+            ghi = gm;
           }
         }
-        const double y = 0.5 * (lo + hi);
+        if (std::isnan(y)) y = 0.5 * (lo + hi);
         const auto p = OnPlane(r, 1, y);
         if (!p) continue;
         next.s.push_back(y / half_w);
