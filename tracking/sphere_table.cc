@@ -81,7 +81,7 @@ ShadedSphereTable::ShadedSphereTable(const Eigen::Vector3d& light, double radius
   // every sub-sample is past the ramp (radius + 1/8). One more point for the interpolation.
   half_ = static_cast<int>(std::ceil(extent_ * kP)) + 1;
   side_ = 2 * half_ + 1;
-  // The sub-sample terms on the grid, 3 points wider on each side (the outer sub-samples).
+  // The sub-sample terms on the grid, kMargin points wider on each side (the outer sub-samples).
   const int fine_half = half_ + kMargin, fine_side = 2 * fine_half + 1;
   std::vector<double> fine(static_cast<size_t>(fine_side * fine_side) * 3);
   for (int y = 0; y < fine_side; ++y)

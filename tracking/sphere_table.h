@@ -45,9 +45,11 @@ class ShadedSphereTable {
   std::vector<float> table_;  // per point, the three integrals
 };
 
-/// The table for `light` and a radius near `radius_px`: the radius rounded to a grid of
+/// The table for `light` and a radius near `radius_px` (> 0): the radius rounded to a grid of
 /// kRadiusStep in its logarithm (within 0.25 % of it), so that the fits of a bead whose depth
-/// changes a little share one table. Tables are kept per thread (the last 128 used).
+/// changes a little share one table. Tables are kept per thread (the last 128 used, 20-140 KB
+/// each for radii of 2-6 px); the reference stays valid until the next call on the same
+/// thread (which may evict it).
 const ShadedSphereTable& CachedShadedSphereTable(const Eigen::Vector3d& light, double radius_px,
                                                  double specular_exponent);
 inline constexpr double kRadiusStep = 0.005;
