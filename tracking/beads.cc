@@ -631,10 +631,10 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   // (Read by the coarse search's discs and the centroid around its centre, within
   // s_r + ri + 1 px of the prediction on each axis: elsewhere it stays 0.)
   std::vector<float> cover(static_cast<size_t>(w * h));
-  const int reach = s_r + ri + 1;
-  for (int y = std::max(0, py - reach); y <= std::min(h - 1, py + reach); ++y) {
+  const int cover_reach = s_r + ri + 1;
+  for (int y = std::max(0, py - cover_reach); y <= std::min(h - 1, py + cover_reach); ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + y) + 3 * window.x;
-    for (int x = std::max(0, px - reach); x <= std::min(w - 1, px + reach); ++x) {
+    for (int x = std::max(0, px - cover_reach); x <= std::min(w - 1, px + cover_reach); ++x) {
       const double d0 = row[3 * x] - border_bgr[0], d1 = row[3 * x + 1] - border_bgr[1],
                    d2 = row[3 * x + 2] - border_bgr[2];
       cover[static_cast<size_t>(y * w + x)] =
