@@ -124,15 +124,6 @@ struct BrightnessBackground {
 // optics: the fallback where the background has too little chroma (dark skin, the dark backdrop at
 // the face's outline). Fitted by Levenberg-Marquardt for the centre, the radius, the ambient level,
 // the light vector and the highlight's strength (Blinn-Phong, a fixed exponent).
-template <typename T>  // double, or an Eigen array (coefficient-wise)
-T Pow32(T x) {
-  x *= x;
-  x *= x;
-  x *= x;
-  x *= x;
-  return x * x;
-}
-
 struct SphereFit {
   bool ok = false;
   Eigen::Vector2d centre = Eigen::Vector2d::Zero();  // window coordinates
@@ -234,7 +225,6 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     sh.ks = p(7);
     return sh;
   };
-  const bool pow32 = specular_exponent == 32;
   // Renders the sharp (unblurred) model for one outline (centre, radius) and `num` shadings
   // in one pass (the outline's coverage and normals are shared): shading s's value in plane
   // s; with `kWithPlanes` (one shading), the derivative planes 1-3 beside it.
@@ -282,22 +272,16 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
         for (int j = 0; j < kSs; ++j) {
           const double dy = y - 0.5 + (j + 0.5) / kSs - cy;
           const A4 dist2 = dx2 + dy * dy;
-          A4 w = A4::Ones();
-          // (The ramp is 0 beyond r_out and 1 within r_in by itself; without a select, which
-          // Eigen 3.4 evaluates one lane at a time, the expression is vectorised.)
-          if (!inside) w = ((r - dist2.sqrt()) * kSs + 0.5).max(0.0).min(1.0);
-          const A4 nz = -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
+          // (The ramp is 0 beyond r_out and 1 within r_in by itself.)
+          const A4 w = inside ? A4::Ones() : SilhouetteShare(dist2, r, kSs);
+          const A4 nz = SphereNormalZ(dist2, inv_r2);
           const double ny = dy * inv_r;
           for (int s = 0; s < num; ++s) {
             const Shading& sh = shadings[s];
             const A4 lambert = (sh.light.x() * nx + sh.light.y() * ny) + sh.light.z() * nz;
-            A4 spec =
-                ((sh.half_vec.x() * nx + sh.half_vec.y() * ny) + sh.half_vec.z() * nz).max(0.0);
-            if (pow32) {
-              spec = Pow32(spec);
-            } else {
-              for (int i = 0; i < kSs; ++i) spec(i) = std::pow(spec(i), specular_exponent);
-            }
+            const A4 spec =
+                Highlight((sh.half_vec.x() * nx + sh.half_vec.y() * ny) + sh.half_vec.z() * nz,
+                          specular_exponent);
             acc_v[s] += w * ((sh.f0 + lambert.max(0.0)) + sh.ks * spec);
             if constexpr (kWithPlanes) {
               if (known_light) {

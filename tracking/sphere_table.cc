@@ -8,43 +8,31 @@
 namespace artiface::tracking {
 namespace {
 
-// The sub-sample terms at (vx, vy) from the centre: the share covered (the ramp across a
-// sub-sample's cell), and that share times the lit term and times the highlight.
+// The sub-sample terms at four points (vx, vy) from the centre, as the direct render takes
+// them (SilhouetteShare, SphereNormalZ, Highlight): the share covered, and that share times
+// the lit term and times the highlight.
 struct SubsampleModel {
   Eigen::Vector3d light, half_vec;
-  double r, inv_r, exponent;
+  double r, inv_r, inv_r2, exponent;
 
   SubsampleModel(const Eigen::Vector3d& l, double radius, double e)
       : light(l),
         half_vec((l.normalized() + Eigen::Vector3d(0, 0, -1)).normalized()),
         r(radius),
         inv_r(1.0 / radius),
+        inv_r2(inv_r * inv_r),
         exponent(e) {}
 
-  void Terms(double vx, double vy, double out[3]) const {
-    const double d2 = vx * vx + vy * vy;
-    const double w =
-        std::clamp((r - std::sqrt(d2)) * ShadedSphereTable::kSubsamples + 0.5, 0.0, 1.0);
-    if (w == 0) {
-      out[0] = out[1] = out[2] = 0;
-      return;
-    }
-    const double nx = vx * inv_r, ny = vy * inv_r;
-    const double nz = -std::sqrt(1 - std::min(d2 * inv_r * inv_r, 1.0 - 1e-9));
-    const double lit = light.x() * nx + light.y() * ny + light.z() * nz;
-    const double h = std::max(0.0, half_vec.x() * nx + half_vec.y() * ny + half_vec.z() * nz);
-    double spec;
-    if (exponent == 32) {
-      spec = h * h;
-      spec *= spec;
-      spec *= spec;
-      spec *= spec;
-      spec *= spec;
-    } else {
-      spec = std::pow(h, exponent);
-    }
+  void Terms(const Eigen::Array4d& vx, double vy, Eigen::Array4d out[3]) const {
+    const Eigen::Array4d dist2 = vx.square() + vy * vy;
+    const Eigen::Array4d w = SilhouetteShare(dist2, r, ShadedSphereTable::kSubsamples);
+    const Eigen::Array4d nx = vx * inv_r, nz = SphereNormalZ(dist2, inv_r2);
+    const double ny = vy * inv_r;
+    const Eigen::Array4d lit = (light.x() * nx + light.y() * ny) + light.z() * nz;
+    const Eigen::Array4d spec =
+        Highlight((half_vec.x() * nx + half_vec.y() * ny) + half_vec.z() * nz, exponent);
     out[0] = w;
-    out[1] = w * std::max(0.0, lit);
+    out[1] = w * lit.max(0.0);
     out[2] = w * spec;
   }
 };
@@ -61,16 +49,17 @@ constexpr int kMargin = 3 * kStep;
 
 void ShadedSphereTable::Direct(const Eigen::Vector3d& light, double radius_px,
                                double specular_exponent, double ux, double uy, double value[3]) {
+  static_assert(kS == 4, "a row of sub-samples is one Array4d");
   const SubsampleModel m(light, radius_px, specular_exponent);
-  value[0] = value[1] = value[2] = 0;
-  for (int j = 0; j < kS; ++j)
-    for (int i = 0; i < kS; ++i) {
-      double t[3];
-      m.Terms(ux + kSubOffset[i] / static_cast<double>(kP),
-              uy + kSubOffset[j] / static_cast<double>(kP), t);
-      for (int c = 0; c < 3; ++c) value[c] += t[c];
-    }
-  for (int c = 0; c < 3; ++c) value[c] /= kS * kS;
+  Eigen::Array4d vx;
+  for (int i = 0; i < kS; ++i) vx(i) = ux + kSubOffset[i] / static_cast<double>(kP);
+  Eigen::Array4d sum[3] = {Eigen::Array4d::Zero(), Eigen::Array4d::Zero(), Eigen::Array4d::Zero()};
+  for (int j = 0; j < kS; ++j) {
+    Eigen::Array4d t[3];
+    m.Terms(vx, uy + kSubOffset[j] / static_cast<double>(kP), t);
+    for (int c = 0; c < 3; ++c) sum[c] += t[c];
+  }
+  for (int c = 0; c < 3; ++c) value[c] = sum[c].sum() / (kS * kS);
 }
 
 ShadedSphereTable::ShadedSphereTable(const Eigen::Vector3d& light, double radius_px,
@@ -85,9 +74,16 @@ ShadedSphereTable::ShadedSphereTable(const Eigen::Vector3d& light, double radius
   const int fine_half = half_ + kMargin, fine_side = 2 * fine_half + 1;
   std::vector<double> fine(static_cast<size_t>(fine_side * fine_side) * 3);
   for (int y = 0; y < fine_side; ++y)
-    for (int x = 0; x < fine_side; ++x)
-      m.Terms((x - fine_half) / static_cast<double>(kP), (y - fine_half) / static_cast<double>(kP),
-              &fine[(static_cast<size_t>(y) * fine_side + x) * 3]);
+    for (int x0 = 0; x0 < fine_side; x0 += 4) {  // four points of the row at a time
+      Eigen::Array4d vx;
+      for (int i = 0; i < 4; ++i) vx(i) = (x0 + i - fine_half) / static_cast<double>(kP);
+      Eigen::Array4d t[3];
+      m.Terms(vx, (y - fine_half) / static_cast<double>(kP), t);
+      for (int i = 0; i < 4 && x0 + i < fine_side; ++i)
+        for (int c = 0; c < 3; ++c)
+          fine[(static_cast<size_t>(y) * fine_side + x0 + i) * 3 + static_cast<size_t>(c)] =
+              t[c](i);
+    }
   // Sums over the sub-sample offsets: along x on every fine row, then along y.
   std::vector<double> rows(static_cast<size_t>(fine_side * side_) * 3, 0.0);
   for (int y = 0; y < fine_side; ++y)

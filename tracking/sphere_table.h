@@ -12,11 +12,36 @@
 // the table interpolates bilinearly, which also gives the model's derivatives in the centre.
 #pragma once
 
+#include <cmath>
 #include <vector>
 
 #include <Eigen/Core>
 
 namespace artiface::tracking {
+
+/// The shaded-sphere model's sub-sample terms, four sub-samples (lanes) at a time: the one
+/// definition the direct render (beads.cc) and the table below both use. At squared distance
+/// `dist2` from the centre of a sphere of radius r, a sub-sample's share of its cell inside the
+/// silhouette ramps linearly across the cell (1 / `subsamples` px wide), so that the model is
+/// continuous in the centre and the radius; 0 beyond the ramp, 1 inside it.
+inline Eigen::Array4d SilhouetteShare(const Eigen::Array4d& dist2, double r, int subsamples) {
+  // (No select: Eigen 3.4 evaluates one lane at a time, and the whole expression with it.)
+  return ((r - dist2.sqrt()) * subsamples + 0.5).max(0.0).min(1.0);
+}
+/// The orthographic normal's z (toward the camera: negative), `inv_r2` = 1 / r^2.
+inline Eigen::Array4d SphereNormalZ(const Eigen::Array4d& dist2, double inv_r2) {
+  return -(1 - (dist2 * inv_r2).min(1.0 - 1e-9)).sqrt();
+}
+/// The Blinn-Phong highlight, from the cosine between the normal and the half vector.
+inline Eigen::Array4d Highlight(const Eigen::Array4d& cosine, double exponent) {
+  Eigen::Array4d x = cosine.max(0.0);
+  if (exponent == 32) {
+    for (int k = 0; k < 5; ++k) x *= x;
+  } else {
+    for (int i = 0; i < 4; ++i) x(i) = std::pow(x(i), exponent);
+  }
+  return x;
+}
 
 class ShadedSphereTable {
  public:
