@@ -192,8 +192,12 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   constexpr int kPlaneOf[kParams] = {4, 5, 0, 1, 2, 0, 0, 3};  // 0: not a plane
   const ShadedSphereTable* table =
       known_light ? &CachedShadedSphereTable(*known_light, r0, specular_exponent) : nullptr;
-  // The radius held with a known lamp: the table's (within 0.25 % of r0).
-  const double r_held = table ? table->radius_px() : r0;
+  // The table's radius is within 0.25 % of r0: its offsets are scaled by their ratio, so that
+  // the sphere rendered has the radius r0 (the shading scales with the offset exactly, the
+  // silhouette's ramp and the pixel's footprint to first order). Unscaled, the 0.25 % moved the
+  // five measures of the 34-item session systematically (LipTop 0.043 -> 0.052 mm RMS).
+  const double r_held = r0;
+  const double table_scale = table ? table->radius_px() / r0 : 1.0;
   auto tabulated = [&](const Vec8& p) { return table != nullptr && p(4) > 0; };
   std::vector<double> sharp(kPlanes * area), tmp(kPlanes * area);
   std::vector<double> model_cur(kPlanes * area), model_try(kPlanes * area), model_fd(area);
@@ -341,7 +345,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
       for (int x = 0; x < side; ++x) {
         const size_t o = at(y, x);
         double t[3], tx[3], ty[3];
-        table->Sample(x - p(0), y - p(1), t, tx, ty);
+        table->Sample((x - p(0)) * table_scale, (y - p(1)) * table_scale, t, tx, ty);
         const double v = (1 - t[0]) * bg[o] + f0 * t[0] + strength * t[1] + ks * t[2];
         const bool clipped = v > saturation;
         sharp[o] = clipped ? saturation : v;
@@ -350,9 +354,10 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           sharp[1 * area + o] = k * t[0];
           sharp[2 * area + o] = k * t[1];
           sharp[3 * area + o] = k * t[2];
-          // d/dcx = -d/dux.
-          sharp[4 * area + o] = -k * ((f0 - bg[o]) * tx[0] + strength * tx[1] + ks * tx[2]);
-          sharp[5 * area + o] = -k * ((f0 - bg[o]) * ty[0] + strength * ty[1] + ks * ty[2]);
+          // d/dcx = -table_scale d/dux.
+          const double kd = k * table_scale;
+          sharp[4 * area + o] = -kd * ((f0 - bg[o]) * tx[0] + strength * tx[1] + ks * tx[2]);
+          sharp[5 * area + o] = -kd * ((f0 - bg[o]) * ty[0] + strength * ty[1] + ks * ty[2]);
         }
       }
     for (int k = 0; k < (kWithPlanes ? kPlanes : 1); ++k) blur_plane(k, model.data() + k * area);
