@@ -72,9 +72,10 @@ class ShadedSphereTable {
 
 /// The table for `light` and a radius near `radius_px` (> 0): the radius rounded to a grid of
 /// kRadiusStep in its logarithm (within 0.25 % of it), so that the fits of a bead whose depth
-/// changes a little share one table. Tables are kept per thread (the last 128 used, 20-140 KB
-/// each for radii of 2-6 px); the reference stays valid until the next call on the same
-/// thread (which may evict it).
+/// changes a little share one table (FitShadedSphere scales its offsets by the ratio of the
+/// two radii, so that the sphere keeps the radius asked for). Tables are kept per thread (the last
+/// 128 used, 20-140 KB each for radii of 2-6 px); the reference stays valid until the next call on
+/// the same thread (which may evict it).
 const ShadedSphereTable& CachedShadedSphereTable(const Eigen::Vector3d& light, double radius_px,
                                                  double specular_exponent);
 inline constexpr double kRadiusStep = 0.005;
