@@ -196,7 +196,6 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   // the sphere rendered has the radius r0 (the shading scales with the offset exactly, the
   // silhouette's ramp and the pixel's footprint to first order). Unscaled, the 0.25 % moved the
   // five measures of the 34-item session systematically (LipTop 0.043 -> 0.052 mm RMS).
-  const double r_held = r0;
   const double table_scale = table ? table->radius_px() / r0 : 1.0;
   auto tabulated = [&](const Vec8& p) { return table != nullptr && p(4) > 0; };
   std::vector<double> sharp(kPlanes * area), tmp(kPlanes * area);
@@ -488,7 +487,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     if (warm_centre && (*warm_centre - start).norm() < 1.0)
       cw = *warm_centre - Eigen::Vector2d(bx0, by0);
     Vec8 p;
-    p << cw.x(), cw.y(), known_light ? r_held : warm->radius_px, warm->ambient, warm->light.x(),
+    p << cw.x(), cw.y(), known_light ? r0 : warm->radius_px, warm->ambient, warm->light.x(),
         warm->light.y(), warm->light.z(), warm->highlight;
     if (known_light) p.segment<2>(5).setZero();
     run(p);
@@ -501,7 +500,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
     if (si == 1 && rms_of(best_cost) <= second_start_rms) break;
     const Eigen::Vector3d& l0 = starts[si];
     Vec8 p;
-    p << c0.x(), c0.y(), r_held, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
+    p << c0.x(), c0.y(), r0, 0.35 * core, l0.x() * core, l0.y() * core, l0.z() * core, 50;
     if (known_light) p.segment<3>(4) << 0.8 * core, 0, 0;
     run(p);
   }
@@ -727,18 +726,18 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       double dx, dy, bar;
       Eigen::Vector3d q;  // alpha, chroma 1, chroma 2
     };
-    // The window's rows and columns within `reach` of the start (a disc's bounding box).
+    // The window's rows and columns within `reach` of `centre` (a disc's bounding box).
     struct Span {
       int x0, x1, y0, y1;
     };
-    auto span_within = [&](double reach) {
-      return Span{std::max(0, static_cast<int>(std::floor(c.x() - reach))),
-                  std::min(w - 1, static_cast<int>(std::ceil(c.x() + reach))),
-                  std::max(0, static_cast<int>(std::floor(c.y() - reach))),
-                  std::min(h - 1, static_cast<int>(std::ceil(c.y() + reach)))};
+    auto span_within = [&](const Eigen::Vector2d& centre, double reach) {
+      return Span{std::max(0, static_cast<int>(std::floor(centre.x() - reach))),
+                  std::min(w - 1, static_cast<int>(std::ceil(centre.x() + reach))),
+                  std::max(0, static_cast<int>(std::floor(centre.y() - reach))),
+                  std::min(h - 1, static_cast<int>(std::ceil(centre.y() + reach)))};
     };
     std::vector<RingPixel> ring;
-    const Span ring_span = span_within(ring_out);
+    const Span ring_span = span_within(c, ring_out);
     for (int y = ring_span.y0; y <= ring_span.y1; ++y)
       for (int x = ring_span.x0; x <= ring_span.x1; ++x) {
         const double dx = x - c.x(), dy = y - c.y();
@@ -850,12 +849,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       int k = 0;
       // (The pixels within 0.6 r0 of the centre: those of its bounding box.)
       const double reach = 0.6 * r0;
-      const int y0 = std::max(0, static_cast<int>(std::floor(centre.y() - reach))),
-                y1 = std::min(h - 1, static_cast<int>(std::ceil(centre.y() + reach)));
-      const int x0 = std::max(0, static_cast<int>(std::floor(centre.x() - reach))),
-                x1 = std::min(w - 1, static_cast<int>(std::ceil(centre.x() + reach)));
-      for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x)
+      const Span box = span_within(centre, reach);
+      for (int y = box.y0; y <= box.y1; ++y)
+        for (int x = box.x0; x <= box.x1; ++x)
           if (std::sqrt((x - centre.x()) * (x - centre.x()) + (y - centre.y()) * (y - centre.y())) <
               reach) {
             s += alpha_at(x, y);
@@ -879,7 +875,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     const bool model_highlight = opt.model_highlight && wdir.cross(white).norm() > 0.2;
     const double band_in = model_highlight ? 0.0 : std::max(0.0, r0 - 1.6),
                  band_out = r0 + opt.ring_gap_px;
-    const Span band_span = span_within(band_out);
+    const Span band_span = span_within(c, band_out);
     for (int y = band_span.y0; y <= band_span.y1; ++y)
       for (int x = band_span.x0; x <= band_span.x1; ++x) {
         const double dx = x - c.x(), dy = y - c.y();
