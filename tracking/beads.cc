@@ -1159,6 +1159,12 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
   int step_x = -1, step_y = -1;
   for_each_centre(so, [&](int cx, int cy) {
     const int base = cy * w + cx;
+    // The step is the disc's mean of max(0, around - fraction), at most 1 - its mean fraction
+    // (the median `around` is at most 1): a centre that cannot beat the best is passed over
+    // before its surround's median is taken (the same centre wins; the margin covers rounding).
+    double disc_sum = 0;
+    for (int off : disc) disc_sum += fraction[static_cast<size_t>(base + off)];
+    if (1.0 - disc_sum / static_cast<double>(disc.size()) < best_step - 1e-9) return;
     for (size_t k = 0; k < surround.size(); ++k)
       around_v[k] = fraction[static_cast<size_t>(base + surround[k])];
     const double around = Median(around_v);
