@@ -922,20 +922,21 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // With the view's lamp direction known: the shaded sphere in brightness, from `start`. (The
     // core's contrast is not required: lit from behind, most of a white bead is as dark as the
     // skin around it, and its lit rim carries the fit.)
-    auto known_light_fit = [&](const Eigen::Vector2d& start) -> std::optional<BeadMeasurement> {
+    auto known_light_fit = [&](const Eigen::Vector2d& start,
+                               const Eigen::Vector3d& light) -> std::optional<BeadMeasurement> {
       const double rs = prior.shaded_radius_px > 0 ? prior.shaded_radius_px : r0;
       return sphere_measurement(
           FitShadedSphere(bgr, window, wdir, background, start, rs, opt.blur_sigma_px,
-                          opt.specular_exponent, opt.sphere_iterations, prior.light_in_view,
-                          prior.shaded_start, opt.warm_rms_ratio, std::nullopt,
-                          opt.second_start_rms, bars ? &bar_cover : nullptr),
+                          opt.specular_exponent, opt.sphere_iterations, light, prior.shaded_start,
+                          opt.warm_rms_ratio, std::nullopt, opt.second_start_rms,
+                          bars ? &bar_cover : nullptr),
           start, false);
     };
     if (prior.light_in_view && prior.light_in_view->z() < 0 &&
         out.contrast_grey < opt.min_chroma_contrast_grey) {
       // Too little chroma around the bead, a lamp on the camera's side: the shaded sphere with
       // the known light, from the coarse centre (the brightest part is near the middle).
-      if (auto b = known_light_fit(c)) return *b;
+      if (auto b = known_light_fit(c, *prior.light_in_view)) return *b;
     } else if (!prior.light_in_view && prior.shaded_fit &&
                out.contrast_grey < opt.min_chroma_contrast_grey) {
       // Too little chroma around the bead: fit the shaded sphere in brightness. It is trusted
@@ -1108,7 +1109,18 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     // brightness than in chroma on white beads), started from it. (Not from a coarse start:
     // the shaded fit has local minima, e.g. a disc centred on the highlight.)
     if (prior.light_in_view && outline_ok && band_set_aside == 0) {
-      if (auto b = known_light_fit(c)) return *b;
+      if (auto b = known_light_fit(c, *prior.light_in_view)) return *b;
+    }
+    // A re-acquired bead's outline, refined by the shading with the view's lamp where that fit
+    // passes near it.
+    if (prior.refine_light && !prior.light_in_view && outline_ok && band_set_aside == 0 &&
+        (out.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
+      const auto b = known_light_fit(c, *prior.refine_light);
+      if (b && (b->centre_px - out.centre_px).norm() <= opt.refine_px) {
+        BeadMeasurement refined = *b;
+        refined.ring_noise_grey = chroma_scale;  // the view's noise is estimated from it
+        return refined;
+      }
     }
     if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
       out.status = BeadStatus::kBadFit;

@@ -43,6 +43,9 @@ struct BeadDetectorOptions {
   /// A shaded fit started from the previous frame's (BeadPrior::shaded_start) stands if its
   /// RMS residual is at most this multiple of the previous one's.
   double warm_rms_ratio = 1.25;
+  /// The largest distance (px) between a re-acquired bead's outline fit and the shaded fit
+  /// that refines it (BeadPrior::refine_light).
+  double refine_px = 0.5;
   /// Without a known lamp the shaded fit tries two starts for the light's direction (it has
   /// local minima in it); the second only if the first's RMS residual exceeds this.
   double second_start_rms = 0.02;
@@ -134,6 +137,12 @@ struct BeadPrior {
   /// and falls back to its usual starts if that fit's residual is more than
   /// `BeadDetectorOptions::warm_rms_ratio` times the previous one's.
   std::optional<ShadedSphereParams> shaded_start;
+  /// The view's lamp for a bead searched for again (its track not locked on: light_in_view
+  /// is not given, and the outline alone finds the bead, under its own residual bounds): an
+  /// outline fit that stands is refined by the shaded fit with this lamp, started from it, if
+  /// that fit passes and lies within BeadDetectorOptions::refine_px of it (the measure keeps
+  /// the outline's ring noise); otherwise the outline's measure stands.
+  std::optional<Eigen::Vector3d> refine_light;
 };
 
 enum class BeadStatus {

@@ -380,6 +380,10 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         }
         bead_options.search_radius_px = std::min(options_.reacquire_radius_px,
                                                  options_.bead.search_radius_px + vt.frames_missed);
+        if (options_.refine_step_px > 0) {
+          prior.refine_light = light_[static_cast<size_t>(v)];
+          bead_options.refine_px = options_.refine_step_px;
+        }
       } else {
         // A skin marker never seen nor placed (not labelled): searched for in re-acquisition,
         // predicted from the markers around it as they are found in this frame (Reacquire).
@@ -406,7 +410,8 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
       if (!world) world = PredictWorld(i);
       prior.expected_radius_px = ExpectedRadiusPx(static_cast<size_t>(v), *world);
       // The shaded fit holds the radius: from the depth.
-      if (prior.light_in_view) prior.shaded_radius_px = prior.expected_radius_px;
+      if (prior.light_in_view || prior.refine_light)
+        prior.shaded_radius_px = prior.expected_radius_px;
       out.flags[i].predicted[static_cast<size_t>(v)] = true;
       predicted[static_cast<size_t>(v)][i] = prior.predicted_px;
       gates[static_cast<size_t>(v)][i] = bead_options.search_radius_px;
@@ -1013,6 +1018,11 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       bead_options.image_noise_grey = noise_grey_[v];
       bead_options.expected_radius_scale = radius_scale_[v];
       bead_options.search_radius_px = options_.reacquire_radius_px;
+      if (options_.refine_step_px > 0) {
+        prior.refine_light = light_[v];
+        prior.shaded_radius_px = radius;
+        bead_options.refine_px = options_.refine_step_px;
+      }
       // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
       // splint markers' predictions bound the search (the skin beads' are stale here).
       if (by_pattern) bead_options.search_radius_px = 3.0;
