@@ -403,6 +403,87 @@ TEST(Beads, TheSplintsArmBesideAMarkerDoesNotPullItsCentre) {
   EXPECT_LT(with_bars.Value(), 0.5 * without.Value());
 }
 
+// A bead searched for again in the profile view (faint chroma against the skin, lit from
+// behind), its outline taken under the view's noise bound, with the view's lamp known: the
+// lamp's own path (BeadPrior::light_in_view, a locked-on bead's) holds the outline to a fraction
+// of the chroma contrast and refuses many of these; BeadPrior::refine_light keeps the bound
+// that found the outline and refines it by the shading. Where that shaded fit passes near the
+// outline it is the measure; elsewhere the outline's measure stands unchanged.
+TEST(Beads, AnOutlineTakenByTheNoiseBoundIsRefinedByTheLamp) {
+  synth::SceneOptions options;
+  options.effects.noise_sigma_grey = 2.0;
+  options.effects.blur_sigma_px = 0.6;
+  const synth::BeadLayout layout = synth::DefaultBeadLayout();
+  const synth::SceneRenderer scene(synth::DefaultRig(), layout, options);
+  const auto session = synth::GenerateSession({"a", "u", "i"}, 6, 11);
+  const Eigen::Vector3d lamp = scene.LightInView(calib::View::kProfile);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> offset(-1.0, 1.0);
+  BeadDetectorOptions opt;
+  opt.image_noise_grey = 2.0;  // the view's noise, as the tracker estimates it
+  Rms outline, refined, refined_outline;
+  int outlines = 0, refused_by_the_lamps_path = 0, rescued = 0, refined_n = 0, kept = 0, lost = 0,
+      moved_kept = 0;
+  cv::Mat bgr;
+  for (size_t f = 0; f < session.size(); ++f) {
+    const synth::FrameTruth truth = scene.Render(static_cast<int64_t>(f), session[f], bgr);
+    for (const synth::PointTruth& p : truth.points) {
+      constexpr int v = 1;
+      if (!p.drawn || !p.visible[v] || p.name.rfind("skin", 0) != 0) continue;
+      BeadPrior prior;
+      prior.predicted_px = p.image_px[v] + Eigen::Vector2d(offset(rng), offset(rng));
+      prior.radius_px =
+          BeadRadiusPx(scene.rig(), calib::View::kProfile, p.world_mm, layout.bead_diameter_mm);
+      prior.expected_radius_px = prior.radius_px;
+      prior.shaded_radius_px = prior.radius_px;
+      prior.colour_bgr = MarkerColour(layout, p.name);
+      prior.region = RegionRect(scene.rig(), calib::View::kProfile);
+      prior.shaded_fit = false;
+      if (testing::HasNeighbour(truth, p, v, 2 * prior.radius_px + 3)) continue;
+      const BeadMeasurement m0 = MeasureBead(bgr, prior, opt);
+      if (!m0.found()) continue;
+      ++outlines;
+      BeadPrior locked = prior;
+      locked.light_in_view = lamp;
+      const bool refused = !MeasureBead(bgr, locked, opt).found();
+      refused_by_the_lamps_path += refused;
+      BeadPrior again = prior;
+      again.refine_light = lamp;
+      const BeadMeasurement m = MeasureBead(bgr, again, opt);
+      if (!m.found()) {
+        ++lost;
+        continue;
+      }
+      if (m.used_brightness) {
+        ++refined_n;
+        rescued += refused;
+        refined.Add(m.centre_px - p.image_px[v]);
+        refined_outline.Add(m0.centre_px - p.image_px[v]);
+        EXPECT_LE((m.centre_px - m0.centre_px).norm(), opt.refine_px) << p.name;
+        EXPECT_EQ(m.ring_noise_grey, m0.ring_noise_grey) << p.name;
+      } else {
+        ++kept;
+        moved_kept += (m.centre_px - m0.centre_px).norm() > 0;
+      }
+      outline.Add(m0.centre_px - p.image_px[v]);
+    }
+  }
+  std::printf(
+      "profile view, %d outlines taken by the noise bound (%d of them refused on the lamp's "
+      "path, %d of those refined here): %d refined by the lamp, %.4f px RMS against %.4f px by "
+      "their outline; %d kept as the outline; all outlines %.4f px RMS\n",
+      outlines, refused_by_the_lamps_path, rescued, refined_n, refined.Value(),
+      refined_outline.Value(), kept, outline.Value());
+  ASSERT_GT(outlines, 60);
+  EXPECT_GT(refused_by_the_lamps_path, 5);  // the case the refinement is for
+  EXPECT_GT(rescued, refused_by_the_lamps_path / 2);
+  EXPECT_EQ(lost, 0);        // no measure lost
+  EXPECT_EQ(moved_kept, 0);  // an outline not refined stands as it was
+  EXPECT_GT(refined_n, outlines / 2);
+  EXPECT_LT(refined.Value(), 0.6 * refined_outline.Value());
+  EXPECT_LT(refined.Value(), 0.08);
+}
+
 TEST(Beads, FlagsAWindowWithoutABead) {
   cv::Mat img(48, 48, CV_8UC3, cv::Scalar(100, 115, 150));
   synth::AddSensorNoiseExact(img, 2.0, 4);
