@@ -1111,8 +1111,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     if (prior.light_in_view && outline_ok && band_set_aside == 0) {
       if (auto b = known_light_fit(c, *prior.light_in_view)) return *b;
     }
-    // A re-acquired bead's outline, refined by the shading with the view's lamp where that fit
-    // passes near it.
+    // A bead searched for again (BeadPrior::refine_light): its outline, taken under the bound
+    // above, refined by the shading with the view's lamp where that fit passes near it.
     if (prior.refine_light && !prior.light_in_view && outline_ok && band_set_aside == 0 &&
         (out.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
       const auto b = known_light_fit(c, *prior.refine_light);

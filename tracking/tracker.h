@@ -105,10 +105,11 @@ struct TrackerOptions {
   /// A bead found by its outline while its track is not locked on (the labelled frame, or
   /// after a gap) is refined by the shaded fit from the centre found, if the view's lamp is
   /// known; the refined centre stands if it lies within this distance (px) of that centre
-  /// (0: no such refinement). Where the lamp is known when the bead is searched for, within
-  /// the search itself, under the residual bound its outline was taken by
-  /// (BeadPrior::refine_light); else (a lamp estimated on this frame, an outline refused under
-  /// the lamp's bound) by a second measure from the centre found (RefineUnlocked).
+  /// (0: no such refinement). Where the lamp is known when the bead is searched for, this
+  /// happens within the search, under the residual bound its outline was taken by
+  /// (BeadPrior::refine_light); a bead still measured by its outline alone (found before its
+  /// view's lamp was estimated on this frame, or not refined there) is measured again from
+  /// the centre found, on the lamp's path (RefineUnlocked).
   double refine_step_px = 0.5;
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
