@@ -37,6 +37,14 @@ struct Rms {
   double Value() const { return n > 0 ? std::sqrt(sum2 / n) : NAN; }
 };
 
+// The bead tests' scene: sensor noise of sigma 2 grey levels, the optics' blur 0.6 px.
+synth::SceneOptions NoisyBlurredScene() {
+  synth::SceneOptions options;
+  options.effects.noise_sigma_grey = 2.0;
+  options.effects.blur_sigma_px = 0.6;
+  return options;
+}
+
 double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b)) * 180 / M_PI;
 }
@@ -140,11 +148,8 @@ TEST(SphereTable, MatchesTheDirectPixelIntegrals) {
 // +-2 px, against the renderer's exact projections; the lamp direction of each view is
 // estimated once, from the first frame's beads (as the tracker does).
 TEST(Beads, SilhouetteFitBeatsBaselinesOnTexturedSkin) {
-  synth::SceneOptions options;
-  options.effects.noise_sigma_grey = 2.0;
-  options.effects.blur_sigma_px = 0.6;
   const synth::BeadLayout layout = synth::DefaultBeadLayout();
-  const synth::SceneRenderer scene(synth::DefaultRig(), layout, options);
+  const synth::SceneRenderer scene(synth::DefaultRig(), layout, NoisyBlurredScene());
   const auto session = synth::GenerateSession({"a", "u", "i"}, 8, 7);
   std::mt19937 rng(3);
   std::uniform_real_distribution<double> offset(-2.0, 2.0);
@@ -410,11 +415,8 @@ TEST(Beads, TheSplintsArmBesideAMarkerDoesNotPullItsCentre) {
 // that found the outline and refines it by the shading. Where that shaded fit passes near the
 // outline it is the measure; elsewhere the outline's measure stands unchanged.
 TEST(Beads, AnOutlineTakenByTheNoiseBoundIsRefinedByTheLamp) {
-  synth::SceneOptions options;
-  options.effects.noise_sigma_grey = 2.0;
-  options.effects.blur_sigma_px = 0.6;
   const synth::BeadLayout layout = synth::DefaultBeadLayout();
-  const synth::SceneRenderer scene(synth::DefaultRig(), layout, options);
+  const synth::SceneRenderer scene(synth::DefaultRig(), layout, NoisyBlurredScene());
   const auto session = synth::GenerateSession({"a", "u", "i"}, 6, 11);
   const Eigen::Vector3d lamp = scene.LightInView(calib::View::kProfile);
   std::mt19937 rng(5);
