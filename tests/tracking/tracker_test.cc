@@ -425,8 +425,9 @@ TEST(Tracker, RefinesTheLabelledFrameByTheLamps) {
 
 // The bead 3D measure: every marker triangulated in every frame of a spread of the
 // corpus's takes (every fourth of the 34, 16 frames each; the lamps estimated on each take's
-// labelled first frame), in the head frame, against the generator's truth. Over all 34 takes
-// (docs/tracking.md) it is 0.047 mm.
+// labelled first frame), in the head frame, against the generator's truth, over the takes and
+// in each of them. Over all 34 takes from the references' clicks (docs/tracking.md) it is
+// 0.044 mm, every take under 0.05.
 TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
   const synth::BeadLayout synth_layout = synth::DefaultBeadLayout();
   const TrackingLayout layout =
@@ -436,8 +437,12 @@ TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
   std::array<double, 3> ss{0, 0, 0};  // per marker kind
   std::array<int, 3> count{0, 0, 0};
   int takes = 0;
+  double worst_take = 0;
+  std::string worst_item;
   for (size_t index = 0; index < corpus.size(); index += 4) {
     ++takes;
+    double take_ss = 0;
+    int take_count = 0;
     synth::SceneOptions so;
     so.seed = 1000 + index;
     const synth::SceneRenderer scene(synth::DefaultRig(), synth_layout, so);
@@ -456,21 +461,31 @@ TEST(Tracker, BeadsIn3DInTheHeadFrameWithinATwentiethOfAMillimetre) {
         const MarkerPoint& m = out.geometry.markers[i];
         if (!m.valid || out.flags[i].inconsistent) continue;
         const size_t kind = static_cast<size_t>(layout.markers[i].kind);
-        ss[kind] += (m.head_mm - by_name.at(layout.markers[i].name)->head_mm).squaredNorm();
+        const double e2 = (m.head_mm - by_name.at(layout.markers[i].name)->head_mm).squaredNorm();
+        ss[kind] += e2;
         ++count[kind];
+        take_ss += e2;
+        ++take_count;
       }
+    }
+    const double take_rms = std::sqrt(take_ss / std::max(1, take_count));
+    if (take_rms > worst_take) {
+      worst_take = take_rms;
+      worst_item = corpus[index].id;
     }
   }
   const double all = std::sqrt((ss[0] + ss[1] + ss[2]) / (count[0] + count[1] + count[2]));
   auto rms = [&](size_t kind) { return std::sqrt(ss[kind] / count[kind]); };
   std::printf(
       "bead 3D in the head frame, %d takes of %zu frames: %.4f mm RMS over %d marker points "
-      "(skin %.4f, references %.4f, splint %.4f)\n",
-      takes, kFrames, all, count[0] + count[1] + count[2], rms(0), rms(1), rms(2));
+      "(skin %.4f, references %.4f, splint %.4f); the worst take %s %.4f mm\n",
+      takes, kFrames, all, count[0] + count[1] + count[2], rms(0), rms(1), rms(2),
+      worst_item.c_str(), worst_take);
   EXPECT_EQ(takes, 9);
   // Not a vacuous pass: most markers are triangulated in most frames.
   EXPECT_GT(count[0] + count[1] + count[2], 9 * static_cast<int>(kFrames) * 25);
   EXPECT_LE(all, 0.05);
+  EXPECT_LE(worst_take, 0.05) << worst_item;
 }
 
 struct FastestTakes {
