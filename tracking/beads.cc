@@ -1119,6 +1119,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       if (b && (b->centre_px - out.centre_px).norm() <= opt.refine_px) {
         BeadMeasurement refined = *b;
         refined.ring_noise_grey = chroma_scale;  // the view's noise is estimated from it
+        refined.outline_radius_px = r;           // and its typical radius (the tracker)
         return refined;
       }
     }

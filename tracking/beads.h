@@ -162,6 +162,9 @@ struct BeadMeasurement {
   double rms_residual = 0;       // of the fit, as a fraction of the contrast
   double ring_noise_grey = 0;    // the chroma's spread about the background model on the ring
   bool used_brightness = false;  // fitted as a shaded sphere (too little chroma around it)
+  /// A searched-for bead's outline radius where the shaded fit refined it
+  /// (BeadPrior::refine_light; 0 otherwise): radius_px is then the radius the fit held.
+  double outline_radius_px = 0;
   /// The shaded fit's parameters (if used_brightness), for the next frame's start.
   std::optional<ShadedSphereParams> shaded;
   bool found() const { return status == BeadStatus::kFound; }

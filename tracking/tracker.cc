@@ -668,15 +668,17 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
   }
   // The view's typical outline radius against the one the depth gives, for the next frame's
   // radius bound: the median over its triangulated beads measured by their outline (at least
-  // 8), used where it is off 1 by more than radius_scale_tolerance.
+  // 8; a searched-for bead's outline before the shading refined it too), used where it is off
+  // 1 by more than radius_scale_tolerance.
   for (size_t v = 0; v < 2; ++v) {
     std::vector<double> ratio;
     for (size_t i = 0; i < n; ++i) {
       const BeadMeasurement& b = out.beads[i][v];
       const MarkerPoint& m = out.geometry.markers[i];
-      if (!m.valid || !b.found() || b.used_brightness || out.flags[i].inconsistent) continue;
+      const double outline_radius = b.used_brightness ? b.outline_radius_px : b.radius_px;
+      if (!m.valid || !b.found() || outline_radius <= 0 || out.flags[i].inconsistent) continue;
       const double expected = ExpectedRadiusPx(v, m.world_mm);
-      if (expected > 0) ratio.push_back(b.radius_px / expected);
+      if (expected > 0) ratio.push_back(outline_radius / expected);
     }
     if (ratio.size() >= 8) {
       const double median = UpperMedian(ratio);
