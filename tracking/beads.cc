@@ -1111,10 +1111,14 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     if (prior.light_in_view && outline_ok && band_set_aside == 0) {
       if (auto b = known_light_fit(c, *prior.light_in_view)) return *b;
     }
+    if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
+      out.status = BeadStatus::kBadFit;
+      return out;
+    }
+    out.status = BeadStatus::kFound;
     // A bead searched for again (BeadPrior::refine_light): its outline, taken under the bound
     // above, refined by the shading with the view's lamp where that fit passes near it.
-    if (prior.refine_light && !prior.light_in_view && outline_ok && band_set_aside == 0 &&
-        (out.centre_px - prior.predicted_px).norm() <= opt.search_radius_px + 1) {
+    if (prior.refine_light && !prior.light_in_view && band_set_aside == 0) {
       const auto b = known_light_fit(c, *prior.refine_light);
       if (b && (b->centre_px - out.centre_px).norm() <= opt.refine_px) {
         BeadMeasurement refined = *b;
@@ -1123,11 +1127,6 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
         return refined;
       }
     }
-    if (!outline_ok || (out.centre_px - prior.predicted_px).norm() > opt.search_radius_px + 1) {
-      out.status = BeadStatus::kBadFit;
-      return out;
-    }
-    out.status = BeadStatus::kFound;
     return out;
   };
   const BeadMeasurement first = measure_from(coarse_x, coarse_y, cover, false);

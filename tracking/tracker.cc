@@ -96,6 +96,9 @@ Tracker::Tracker(std::array<calib::ViewCamera, 2> cameras, std::array<cv::Rect, 
       tracks_(layout_.markers.size()),
       world_from_head_(initial_world_from_head) {
   light_ = options_.light_in_view;
+  // A searched-for bead's refinement by the lamp within its search keeps the same bound as
+  // RefineUnlocked's.
+  options_.bead.refine_px = options_.refine_step_px;
   // The markers whose images overlap at rest, per view.
   for (size_t v = 0; v < 2; ++v) {
     overlap_at_rest_[v].assign(layout_.markers.size(), 0);
@@ -380,10 +383,7 @@ TrackedFrame Tracker::Track(int64_t frame, const cv::Mat& bgr) {
         }
         bead_options.search_radius_px = std::min(options_.reacquire_radius_px,
                                                  options_.bead.search_radius_px + vt.frames_missed);
-        if (options_.refine_step_px > 0) {
-          prior.refine_light = light_[static_cast<size_t>(v)];
-          bead_options.refine_px = options_.refine_step_px;
-        }
+        if (options_.refine_step_px > 0) prior.refine_light = light_[static_cast<size_t>(v)];
       } else {
         // A skin marker never seen nor placed (not labelled): searched for in re-acquisition,
         // predicted from the markers around it as they are found in this frame (Reacquire).
@@ -1023,7 +1023,6 @@ void Tracker::Reacquire(const cv::Mat& bgr, std::array<std::vector<Eigen::Vector
       if (options_.refine_step_px > 0) {
         prior.refine_light = light_[v];
         prior.shaded_radius_px = radius;
-        bead_options.refine_px = options_.refine_step_px;
       }
       // A splint marker placed by its colour's pattern: within 3 px of it, and only the other
       // splint markers' predictions bound the search (the skin beads' are stale here).

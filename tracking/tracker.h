@@ -107,9 +107,10 @@ struct TrackerOptions {
   /// known; the refined centre stands if it lies within this distance (px) of that centre
   /// (0: no such refinement). Where the lamp is known when the bead is searched for, this
   /// happens within the search, under the residual bound its outline was taken by
-  /// (BeadPrior::refine_light); a bead still measured by its outline alone (found before its
-  /// view's lamp was estimated on this frame, or not refined there) is measured again from
-  /// the centre found, on the lamp's path (RefineUnlocked).
+  /// (BeadPrior::refine_light; the tracker sets BeadDetectorOptions::refine_px to this); a
+  /// bead still measured by its outline alone (found before its view's lamp was estimated on
+  /// this frame, or not refined there) is measured again from the centre found, on the lamp's
+  /// path (RefineUnlocked).
   double refine_step_px = 0.5;
   /// Estimate each view's lamp direction (EstimateViewLight) on the first frame in which
   /// at least `light_min_beads` beads of the view are triangulated, and use it from then on.
