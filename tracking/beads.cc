@@ -148,7 +148,18 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   if (bx0 < 0 || by0 < 0 || bx0 + side > window.width || by0 + side > window.height) return fit;
   const size_t area = static_cast<size_t>(side * side);
   auto at = [side](int y, int x) { return static_cast<size_t>(y * side + x); };
-  std::vector<double> data(area), bg(area);
+  // The fit's planes, kept per thread from one fit to the next: sized, not cleared (every value
+  // read is written first in each fit), which saves their allocation and zeroing, some 50 KB a
+  // fit.
+  struct Scratch {
+    std::vector<double> data, bg, sharp, tmp, model_cur, model_try, model_fd;
+    std::vector<size_t> pix;
+  };
+  thread_local Scratch scratch;
+  std::vector<double>& data = scratch.data;
+  std::vector<double>& bg = scratch.bg;
+  data.resize(area);
+  bg.resize(area);
   for (int y = 0; y < side; ++y) {
     const uchar* row = bgr.ptr<uchar>(window.y + by0 + y) + 3 * (window.x + bx0);
     for (int x = 0; x < side; ++x) {
@@ -198,15 +209,22 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   // five measures of the 34-item session systematically (LipTop 0.043 -> 0.052 mm RMS).
   const double table_scale = table ? table->radius_px() / r0 : 1.0;
   auto tabulated = [&](const Vec8& p) { return table != nullptr && p(4) > 0; };
-  std::vector<double> sharp(kPlanes * area), tmp(kPlanes * area);
-  std::vector<double> model_cur(kPlanes * area), model_try(kPlanes * area), model_fd(area);
+  std::vector<double>& sharp = scratch.sharp;
+  std::vector<double>& tmp = scratch.tmp;
+  std::vector<double>& model_cur = scratch.model_cur;
+  std::vector<double>& model_try = scratch.model_try;
+  std::vector<double>& model_fd = scratch.model_fd;
+  for (std::vector<double>* v : {&sharp, &tmp, &model_cur, &model_try})
+    v->resize(static_cast<size_t>(kPlanes) * area);
+  model_fd.resize(area);
   // Whether column k is rendered as a plane at p (else differenced). (A negative strength
   // would turn the light, and the highlight with it.)
   auto linear = [&](int k, const Vec8& p) {
     return k == 3 || k == 7 || (known_light && k == 4 && p(4) > 0) || (k < 2 && tabulated(p));
   };
   // The residual pixels: the edge band, without the highlight's core or the box's border.
-  std::vector<size_t> pix;
+  std::vector<size_t>& pix = scratch.pix;
+  pix.clear();
   const Eigen::Vector2d c0 = start - Eigen::Vector2d(bx0, by0);
   for (int y = 2; y < side - 2; ++y)
     for (int x = 2; x < side - 2; ++x) {
@@ -437,8 +455,16 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           jac.col(k) = (res1 - res0) / h;
         }
       }
-      const Mat8 jtj = jac.transpose() * jac;
-      const Vec8 g = jac.transpose() * res0;
+      // (Column by column, the held parameters' left at zero: Eigen's general product of a
+      // matrix of dynamic height with itself costs several times these dot products.)
+      Mat8 jtj = Mat8::Zero();
+      Vec8 g = Vec8::Zero();
+      for (int a = 0; a < kParams; ++a) {
+        if (!active[a]) continue;
+        g(a) = jac.col(a).dot(res0);
+        for (int b = 0; b <= a; ++b)
+          if (active[b]) jtj(a, b) = jtj(b, a) = jac.col(a).dot(jac.col(b));
+      }
       bool improved = false;
       for (int tries = 0; tries < 8 && !improved; ++tries) {
         Mat8 a = jtj;
@@ -535,25 +561,58 @@ const char* BeadStatusName(BeadStatus status) {
   return "?";
 }
 
-double ImageStripe::Coverage(const Eigen::Vector2d& p, double sigma_px) const {
-  const Eigen::Vector2d axis = to_px - from_px;
-  const double len = axis.norm();
-  if (len <= 0) return 0;
-  const Eigen::Vector2d u = axis / len;
-  const double t = (p - from_px).dot(u);
-  const double d = std::abs(u.x() * (p.y() - from_px.y()) - u.y() * (p.x() - from_px.x()));
-  const double inv = 1.0 / std::max(1e-6, sigma_px);
+namespace {
+
+// A stripe's axis, length and inverse edge spread, for the coverage of many pixels.
+struct StripeFrame {
+  Eigen::Vector2d from, u;
+  double len = 0, half_width = 0, inv = 0;
+};
+
+StripeFrame FrameOf(const ImageStripe& s, double sigma_px) {
+  StripeFrame f;
+  const Eigen::Vector2d axis = s.to_px - s.from_px;
+  f.len = axis.norm();
+  if (f.len <= 0) return f;
+  f.from = s.from_px;
+  f.u = axis / f.len;
+  f.half_width = s.half_width_px;
+  f.inv = 1.0 / std::max(1e-6, sigma_px);
+  return f;
+}
+
+double CoverageIn(const StripeFrame& f, double px, double py) {
+  if (f.len <= 0) return 0;
+  const double t = (px - f.from.x()) * f.u.x() + (py - f.from.y()) * f.u.y();
+  const double d = std::abs(f.u.x() * (py - f.from.y()) - f.u.y() * (px - f.from.x()));
+  const double inv = f.inv, len = f.len;
   // (More than 9 sigma from an edge, NormalCdf is 1 or below 1.2e-19: past the band's side or
   // an end the share is taken as 0, and well inside its length `along` is exactly 1 in double
   // precision, without the erfc calls, most of the cost where a window's every pixel is asked.)
   constexpr double kFar = 9;
-  if ((half_width_px - d) * inv < -kFar || t * inv < -kFar || (t - len) * inv > kFar) return 0;
+  if ((f.half_width - d) * inv < -kFar || t * inv < -kFar || (t - len) * inv > kFar) return 0;
   const double across =
-      NormalCdf((half_width_px - d) * inv) - NormalCdf((-half_width_px - d) * inv);
+      NormalCdfFromTable((f.half_width - d) * inv) - NormalCdfFromTable((-f.half_width - d) * inv);
   const double along = t * inv >= kFar && (len - t) * inv >= kFar
                            ? 1.0
-                           : NormalCdf(t * inv) - NormalCdf((t - len) * inv);
+                           : NormalCdfFromTable(t * inv) - NormalCdfFromTable((t - len) * inv);
   return across * along;
+}
+
+}  // namespace
+
+double ImageStripe::Coverage(const Eigen::Vector2d& p, double sigma_px) const {
+  return CoverageIn(FrameOf(*this, sigma_px), p.x(), p.y());
+}
+
+void ImageStripe::AddCoverage(const cv::Rect& box, double sigma_px, float* cover) const {
+  const StripeFrame f = FrameOf(*this, sigma_px);
+  if (f.len <= 0) return;
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      float& a = cover[static_cast<size_t>(y * box.width + x)];
+      a = std::min(1.0f, a + static_cast<float>(CoverageIn(f, box.x + x, box.y + y)));
+    }
 }
 
 BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
@@ -700,13 +759,7 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       const Eigen::Vector2d centre = c + Eigen::Vector2d(window.x, window.y);
       for (ImageStripe stripe : prior.bars) {
         stripe.from_px = centre;
-        for (int y = 0; y < h; ++y)
-          for (int x = 0; x < w; ++x) {
-            float& a = bar_cover[static_cast<size_t>(y * w + x)];
-            a = std::min(1.0f,
-                         a + static_cast<float>(stripe.Coverage(
-                                 Eigen::Vector2d(window.x + x, window.y + y), opt.edge_sigma_px)));
-          }
+        stripe.AddCoverage(window, opt.edge_sigma_px, bar_cover.data());
       }
     }
     auto bar_at = [&](int x, int y) {
@@ -738,6 +791,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     };
     std::vector<RingPixel> ring;
     const Span ring_span = span_within(c, ring_out);
+    ring.reserve(
+        static_cast<size_t>((ring_span.x1 - ring_span.x0 + 1) * (ring_span.y1 - ring_span.y0 + 1)));
     for (int y = ring_span.y0; y <= ring_span.y1; ++y)
       for (int x = ring_span.x0; x <= ring_span.x1; ++x) {
         const double dx = x - c.x(), dy = y - c.y();
@@ -753,6 +808,14 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     }
     // Column k: channel k = (gx, gy, value, the bars' level).
     Eigen::Matrix<double, 4, 3> plane = Eigen::Matrix<double, 4, 3>::Zero();
+    // The plane's channel k at offset (dx, dy) from the start, with the bars' share `bar`.
+    auto plane_at = [&](int k, double dx, double dy, double bar) {
+      return plane(0, k) * dx + plane(1, k) * dy + plane(2, k) + plane(3, k) * bar;
+    };
+    // A ring pixel's channel k less the plane's.
+    auto off_plane = [&](const RingPixel& rp, int k) {
+      return rp.q(k) - plane_at(k, rp.dx, rp.dy, rp.bar);
+    };
     std::vector<char> use(ring.size(), 1);
     // The second start's ring (robust): pixels whose chroma is far from the ring's median
     // chroma off the segment from the bead (no chroma) to it (the painted lips, another
@@ -789,8 +852,9 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
       if (pass == 1) break;
       std::vector<double> res(ring.size());
       for (size_t i = 0; i < ring.size(); ++i) {
-        const Eigen::Vector4d a(ring[i].dx, ring[i].dy, 1, ring[i].bar);
-        res[i] = (ring[i].q - plane.transpose() * a).norm();
+        const double r0c = off_plane(ring[i], 0), r1c = off_plane(ring[i], 1),
+                     r2c = off_plane(ring[i], 2);
+        res[i] = std::sqrt(r0c * r0c + r1c * r1c + r2c * r2c);
       }
       std::vector<double> tmp = res;
       const double limit = std::max(6.0, 3.0 * 1.4826 * Median(tmp));
@@ -804,10 +868,11 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
     double chroma_scale = 1.0;
     {
       std::vector<double> r2;
+      r2.reserve(ring.size());
       for (size_t i = 0; i < ring.size(); ++i) {
         if (!use[i]) continue;
-        const Eigen::Vector4d a(ring[i].dx, ring[i].dy, 1, ring[i].bar);
-        r2.push_back((ring[i].q - plane.transpose() * a).tail<2>().norm());
+        const double r1c = off_plane(ring[i], 1), r2c = off_plane(ring[i], 2);
+        r2.push_back(std::sqrt(r1c * r1c + r2c * r2c));
       }
       if (!r2.empty()) chroma_scale = std::max(1.0, Median(r2) / 1.1774);
     }
@@ -885,8 +950,8 @@ BeadMeasurement MeasureBead(const cv::Mat& bgr, const BeadPrior& prior,
           ++band_set_aside;
           continue;
         }
-        const Eigen::Vector4d a(dx, dy, 1, bar_at(x, y));
-        const Eigen::Vector2d chroma_bg = (plane.transpose() * a).tail<2>();
+        const double bar = bar_at(x, y);
+        const Eigen::Vector2d chroma_bg(plane_at(1, dx, dy, bar), plane_at(2, dx, dy, bar));
         const double level = chroma_bg.norm();
         const Eigen::Vector2d q(patch.At1(x, y), patch.At2(x, y));
         // Robust: a pixel of the band mixes the bead (no chroma) and the background, so its

@@ -91,6 +91,9 @@ struct ImageStripe {
   /// The share of the pixel at `p` the band covers, its edges (and ends) blurred by a
   /// Gaussian of `sigma_px`.
   double Coverage(const Eigen::Vector2d& p, double sigma_px) const;
+  /// Adds Coverage of each pixel of `box` (image coordinates) to `cover` (the box's pixels,
+  /// row-major), each sum held at 1 at most.
+  void AddCoverage(const cv::Rect& box, double sigma_px, float* cover) const;
 };
 
 /// A shaded-sphere fit's parameters apart from its centre (its radius, ambient level, light
