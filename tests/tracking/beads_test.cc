@@ -9,6 +9,8 @@
 #include <cstdlib>
 #include <optional>
 #include <random>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
@@ -484,6 +486,61 @@ TEST(Beads, AnOutlineTakenByTheNoiseBoundIsRefinedByTheLamp) {
   EXPECT_GT(refined_n, outlines / 2);
   EXPECT_LT(refined.Value(), 0.6 * refined_outline.Value());
   EXPECT_LT(refined.Value(), 0.08);
+}
+
+// The shaded fit keeps its planes per thread from one fit to the next, sized but not
+// cleared: a fit must read none of the values the fit before it left there. Every bead of a
+// frame with its view's lamp, in the frame's order, in reverse order and on a new thread,
+// measures the same to the last bit (the two views' beads differ in size, so each fit finds
+// planes of another layout left by the one before).
+TEST(Beads, AShadedFitDoesNotDependOnTheFitsBeforeIt) {
+  const synth::BeadLayout layout = synth::DefaultBeadLayout();
+  const synth::SceneRenderer scene(synth::DefaultRig(), layout, NoisyBlurredScene());
+  const auto session = synth::GenerateSession({"a"}, 3, 2);
+  cv::Mat bgr;
+  const synth::FrameTruth truth = scene.Render(1, session[1], bgr);
+  BeadDetectorOptions opt;
+  opt.image_noise_grey = 2.0;
+  std::vector<BeadPrior> priors;
+  for (const synth::PointTruth& p : truth.points)
+    for (int v = 0; v < 2; ++v) {
+      if (!p.drawn || !p.visible[v]) continue;
+      const auto view = static_cast<calib::View>(v);
+      BeadPrior prior;
+      prior.predicted_px = p.image_px[v] + Eigen::Vector2d(0.4, -0.3);
+      prior.radius_px = BeadRadiusPx(scene.rig(), view, p.world_mm, layout.bead_diameter_mm);
+      prior.expected_radius_px = prior.shaded_radius_px = prior.radius_px;
+      prior.colour_bgr = MarkerColour(layout, p.name);
+      prior.region = RegionRect(scene.rig(), view);
+      prior.light_in_view = scene.LightInView(view);
+      priors.push_back(prior);
+    }
+  auto measure_all = [&](bool reverse) {
+    std::vector<BeadMeasurement> out(priors.size());
+    for (size_t k = 0; k < priors.size(); ++k) {
+      const size_t i = reverse ? priors.size() - 1 - k : k;
+      out[i] = MeasureBead(bgr, priors[i], opt);
+    }
+    return out;
+  };
+  const std::vector<BeadMeasurement> forward = measure_all(false);
+  const std::vector<BeadMeasurement> backward = measure_all(true);
+  std::vector<BeadMeasurement> fresh;
+  std::thread([&] { fresh = measure_all(false); }).join();
+  int shaded = 0;
+  for (size_t i = 0; i < priors.size(); ++i) {
+    shaded += forward[i].used_brightness;
+    for (const BeadMeasurement* other :
+         std::array<const BeadMeasurement*, 2>{&backward[i], &fresh[i]}) {
+      EXPECT_EQ(other->status, forward[i].status) << i;
+      EXPECT_EQ(other->centre_px.x(), forward[i].centre_px.x()) << i;
+      EXPECT_EQ(other->centre_px.y(), forward[i].centre_px.y()) << i;
+      EXPECT_EQ(other->rms_residual, forward[i].rms_residual) << i;
+    }
+  }
+  std::printf("%zu bead images, %d measured by the shaded fit with the lamp\n", priors.size(),
+              shaded);
+  EXPECT_GT(shaded, static_cast<int>(priors.size()) / 2);  // the fit in question ran
 }
 
 TEST(Beads, FlagsAWindowWithoutABead) {
