@@ -358,11 +358,21 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   auto render_table = [&](const Vec8& p, std::vector<double>& model, auto with_planes) {
     constexpr bool kWithPlanes = decltype(with_planes)::value;
     const double f0 = p(3), strength = p(4), ks = p(7);
+    const double extent = table->extent_px();
     for (int y = 0; y < side; ++y)
       for (int x = 0; x < side; ++x) {
         const size_t o = at(y, x);
+        const double ux = (x - p(0)) * table_scale, uy = (y - p(1)) * table_scale;
+        if (!(std::abs(ux) < extent && std::abs(uy) < extent)) {
+          // Beyond the table (all its integrals zero): the background alone.
+          sharp[o] = std::min(saturation, bg[o]);
+          if constexpr (kWithPlanes) {
+            for (int k = 1; k < kPlanes; ++k) sharp[k * area + o] = 0;
+          }
+          continue;
+        }
         double t[3], tx[3], ty[3];
-        table->Sample((x - p(0)) * table_scale, (y - p(1)) * table_scale, t, tx, ty);
+        table->Sample(ux, uy, t, tx, ty);
         const double v = (1 - t[0]) * bg[o] + f0 * t[0] + strength * t[1] + ks * t[2];
         const bool clipped = v > saturation;
         sharp[o] = clipped ? saturation : v;
@@ -394,6 +404,7 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   };
   const int n = static_cast<int>(pix.size());
   if (n < 12) return fit;
+
   auto residuals = [&](const std::vector<double>& model, Eigen::VectorXd& res) {
     res.resize(n);
     for (int i = 0; i < n; ++i) res(i) = data[pix[i]] - model[pix[i]];
