@@ -404,7 +404,6 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
   };
   const int n = static_cast<int>(pix.size());
   if (n < 12) return fit;
-
   auto residuals = [&](const std::vector<double>& model, Eigen::VectorXd& res) {
     res.resize(n);
     for (int i = 0; i < n; ++i) res(i) = data[pix[i]] - model[pix[i]];
@@ -466,8 +465,8 @@ SphereFit FitShadedSphere(const cv::Mat& bgr, const cv::Rect& window, const Eige
           jac.col(k) = (res1 - res0) / h;
         }
       }
-      // (Column by column, the held parameters' left at zero: Eigen's general product of a
-      // matrix of dynamic height with itself costs several times these dot products.)
+      // (Column by column, the held parameters' rows and columns left at zero: Eigen's general
+      // product of a matrix of dynamic height with itself cost a few times these dot products.)
       Mat8 jtj = Mat8::Zero();
       Vec8 g = Vec8::Zero();
       for (int a = 0; a < kParams; ++a) {

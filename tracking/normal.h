@@ -25,8 +25,7 @@ extern const NormalTable kTable;
 /// cubic Hermite interpolation with the exact derivatives at the knots: within 3e-9 of
 /// NormalCdf and of exp(-z^2 / 2) / sqrt(2 pi) (tests/tracking/beads_test.cc), a few times
 /// faster than erfc and exp. The outline fit's every band pixel takes both at each
-/// iteration (inline: a call per pixel cost as much as the interpolation). Beyond +-8, the
-/// exact functions.
+/// iteration (hence inline). Beyond +-8, the exact functions.
 inline void NormalCdfAndPdf(double z, double* cdf, double* pdf) {
   using normal_detail::NormalTable;
   if (!(std::abs(z) < NormalTable::kLimit)) {
