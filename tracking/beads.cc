@@ -591,8 +591,8 @@ StripeFrame FrameOf(const ImageStripe& s, double sigma_px) {
   return f;
 }
 
+// The share of pixel (px, py) the stripe covers (its frame of a positive length).
 double CoverageIn(const StripeFrame& f, double px, double py) {
-  if (f.len <= 0) return 0;
   const double t = (px - f.from.x()) * f.u.x() + (py - f.from.y()) * f.u.y();
   const double d = std::abs(f.u.x() * (py - f.from.y()) - f.u.y() * (px - f.from.x()));
   const double inv = f.inv, len = f.len;
@@ -610,10 +610,6 @@ double CoverageIn(const StripeFrame& f, double px, double py) {
 }
 
 }  // namespace
-
-double ImageStripe::Coverage(const Eigen::Vector2d& p, double sigma_px) const {
-  return CoverageIn(FrameOf(*this, sigma_px), p.x(), p.y());
-}
 
 void ImageStripe::AddCoverage(const cv::Rect& box, double sigma_px, float* cover) const {
   const StripeFrame f = FrameOf(*this, sigma_px);

@@ -88,11 +88,9 @@ struct BeadDetectorOptions {
 struct ImageStripe {
   Eigen::Vector2d from_px = Eigen::Vector2d::Zero(), to_px = Eigen::Vector2d::Zero();
   double half_width_px = 0;
-  /// The share of the pixel at `p` the band covers, its edges (and ends) blurred by a
-  /// Gaussian of `sigma_px`.
-  double Coverage(const Eigen::Vector2d& p, double sigma_px) const;
-  /// Adds Coverage of each pixel of `box` (image coordinates) to `cover` (the box's pixels,
-  /// row-major), each sum held at 1 at most.
+  /// Adds to `cover` (the pixels of `box`, image coordinates, row-major) the share of each
+  /// pixel the band covers, its edges (and ends) blurred by a Gaussian of `sigma_px`; each
+  /// sum is held at 1 at most.
   void AddCoverage(const cv::Rect& box, double sigma_px, float* cover) const;
 };
 
