@@ -571,53 +571,30 @@ const char* BeadStatusName(BeadStatus status) {
   return "?";
 }
 
-namespace {
-
-// A stripe's axis, length and inverse edge spread, for the coverage of many pixels.
-struct StripeFrame {
-  Eigen::Vector2d from, u;
-  double len = 0, half_width = 0, inv = 0;
-};
-
-StripeFrame FrameOf(const ImageStripe& s, double sigma_px) {
-  StripeFrame f;
-  const Eigen::Vector2d axis = s.to_px - s.from_px;
-  f.len = axis.norm();
-  if (f.len <= 0) return f;
-  f.from = s.from_px;
-  f.u = axis / f.len;
-  f.half_width = s.half_width_px;
-  f.inv = 1.0 / std::max(1e-6, sigma_px);
-  return f;
-}
-
-// The share of pixel (px, py) the stripe covers (its frame of a positive length).
-double CoverageIn(const StripeFrame& f, double px, double py) {
-  const double t = (px - f.from.x()) * f.u.x() + (py - f.from.y()) * f.u.y();
-  const double d = std::abs(f.u.x() * (py - f.from.y()) - f.u.y() * (px - f.from.x()));
-  const double inv = f.inv, len = f.len;
-  // (More than 9 sigma from an edge, NormalCdf is 1 or below 1.2e-19: past the band's side or
-  // an end the share is taken as 0, and well inside its length `along` is exactly 1 in double
-  // precision, without the erfc calls, most of the cost where a window's every pixel is asked.)
-  constexpr double kFar = 9;
-  if ((f.half_width - d) * inv < -kFar || t * inv < -kFar || (t - len) * inv > kFar) return 0;
-  const double across =
-      NormalCdfFromTable((f.half_width - d) * inv) - NormalCdfFromTable((-f.half_width - d) * inv);
-  const double along = t * inv >= kFar && (len - t) * inv >= kFar
-                           ? 1.0
-                           : NormalCdfFromTable(t * inv) - NormalCdfFromTable((t - len) * inv);
-  return across * along;
-}
-
-}  // namespace
-
 void ImageStripe::AddCoverage(const cv::Rect& box, double sigma_px, float* cover) const {
-  const StripeFrame f = FrameOf(*this, sigma_px);
-  if (f.len <= 0) return;
+  const Eigen::Vector2d axis = to_px - from_px;
+  const double len = axis.norm();
+  if (len <= 0) return;
+  const Eigen::Vector2d u = axis / len;
+  const double inv = 1.0 / std::max(1e-6, sigma_px);
   for (int y = 0; y < box.height; ++y)
     for (int x = 0; x < box.width; ++x) {
+      const double px = box.x + x, py = box.y + y;
+      const double t = (px - from_px.x()) * u.x() + (py - from_px.y()) * u.y();
+      const double d = std::abs(u.x() * (py - from_px.y()) - u.y() * (px - from_px.x()));
+      // (More than 9 sigma from an edge, Phi is 1 or below 1.2e-19: past the band's side or an
+      // end the share is taken as 0, and well inside its length `along` is exactly 1 in double
+      // precision, without evaluating Phi, most of the cost where a window's every pixel is
+      // asked.)
+      constexpr double kFar = 9;
+      if ((half_width_px - d) * inv < -kFar || t * inv < -kFar || (t - len) * inv > kFar) continue;
+      const double across = NormalCdfFromTable((half_width_px - d) * inv) -
+                            NormalCdfFromTable((-half_width_px - d) * inv);
+      const double along = t * inv >= kFar && (len - t) * inv >= kFar
+                               ? 1.0
+                               : NormalCdfFromTable(t * inv) - NormalCdfFromTable((t - len) * inv);
       float& a = cover[static_cast<size_t>(y * box.width + x)];
-      a = std::min(1.0f, a + static_cast<float>(CoverageIn(f, box.x + x, box.y + y)));
+      a = std::min(1.0f, a + static_cast<float>(across * along));
     }
 }
 
